@@ -1,0 +1,72 @@
+#pragma once
+// Unit quaternions as a value type with an explicit component order.
+//
+// Order is scalar first, (w, x, y, z), and the product is Hamilton's (i*j = k). Eigen's
+// Quaternion stores (x, y, z, w) in coeffs(); the conversions below are the only place the two
+// orders meet, so no raw 4-vector ever crosses between them unconverted.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cmath>
+
+namespace bmm {
+
+template <class T>
+struct QuaternionT {
+  T w{1}, x{0}, y{0}, z{0};
+
+  constexpr QuaternionT() = default;
+  constexpr QuaternionT(T w_, T x_, T y_, T z_) : w(w_), x(x_), y(y_), z(z_) {}
+
+  /// From a 4-vector in (w, x, y, z) order — the order of every Bingham basis column.
+  static QuaternionT from_wxyz(const Eigen::Matrix<T, 4, 1>& v) { return {v[0], v[1], v[2], v[3]}; }
+  /// (w, x, y, z) as a 4-vector.
+  Eigen::Matrix<T, 4, 1> wxyz() const { return {w, x, y, z}; }
+
+  static QuaternionT from_eigen(const Eigen::Quaternion<T>& q) { return {q.w(), q.x(), q.y(), q.z()}; }
+  Eigen::Quaternion<T> to_eigen() const { return Eigen::Quaternion<T>(w, x, y, z); }
+  /// Rotation matrix of a unit quaternion (active rotation, v' = q v q*).
+  Eigen::Matrix<T, 3, 3> rotation_matrix() const { return to_eigen().toRotationMatrix(); }
+
+  T dot(const QuaternionT& o) const { return w * o.w + x * o.x + y * o.y + z * o.z; }
+  T squared_norm() const { return dot(*this); }
+  T norm() const { return std::sqrt(squared_norm()); }
+  QuaternionT normalized() const {
+    const T n = norm();
+    return {w / n, x / n, y / n, z / n};
+  }
+  QuaternionT conjugate() const { return {w, -x, -y, -z}; }
+  QuaternionT operator-() const { return {-w, -x, -y, -z}; }
+
+  /// Hamilton product: (a o b).w = aw bw - av.bv, (a o b).v = aw bv + bw av + av x bv.
+  friend QuaternionT operator*(const QuaternionT& a, const QuaternionT& b) {
+    return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
+            a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+            a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
+            a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
+  }
+  friend bool operator==(const QuaternionT&, const QuaternionT&) = default;
+
+  /// Rotates a 3-vector: q (0, v) q*.
+  Eigen::Matrix<T, 3, 1> rotate(const Eigen::Matrix<T, 3, 1>& v) const {
+    const QuaternionT p = (*this) * QuaternionT{T(0), v.x(), v.y(), v.z()} * conjugate();
+    return {p.x, p.y, p.z};
+  }
+};
+
+using Quaternion = QuaternionT<double>;
+using Quaternionf = QuaternionT<float>;
+
+/// Rotation angle between the rotations of two unit quaternions, in degrees, in [0, 180]:
+/// 2 acos(|p . q|) (sign-invariant: q and -q are one rotation). Computed with atan2 of the
+/// difference rotation so that it stays accurate for nearly equal rotations, where acos loses
+/// half of the digits.
+template <class T>
+T angular_distance_deg(const QuaternionT<T>& p, const QuaternionT<T>& q) {
+  const QuaternionT<T> d = p.conjugate() * q;
+  const T s = std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
+  const T angle = T(2) * std::atan2(s, std::abs(d.w));
+  return angle * T(180) / T(3.14159265358979323846);
+}
+
+}  // namespace bmm

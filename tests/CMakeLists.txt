@@ -1,0 +1,20 @@
+find_package(doctest REQUIRED)
+include(${doctest_DIR}/doctest.cmake)
+
+add_library(bmm_test_main OBJECT test_main.cpp)
+target_link_libraries(bmm_test_main PUBLIC doctest::doctest)
+
+# Each tests/test_*.cpp is its own executable; every TEST_CASE becomes a CTest test.
+file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(source ${test_sources})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE bmm::bmm bmm_test_main doctest::doctest
+                        nlohmann_json::nlohmann_json)
+  target_include_directories(${name} SYSTEM PRIVATE ${PCG_INCLUDE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    BMM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    BMM_CLI_PATH="$<$<TARGET_EXISTS:bmm_cli>:$<TARGET_FILE:bmm_cli>>")
+  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  doctest_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 600)
+endforeach()

@@ -1,0 +1,7 @@
+find_package(CLI11 REQUIRED)
+file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_executable(bmm_cli ${cli_sources})
+set_target_properties(bmm_cli PROPERTIES OUTPUT_NAME bmm)
+target_link_libraries(bmm_cli PRIVATE bmm::bmm CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_options(bmm_cli PRIVATE -Wall -Wextra)
+install(TARGETS bmm_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

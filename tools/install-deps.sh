@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Installs the Debian packages bmm builds with. Idempotent: installs only what is missing.
+set -euo pipefail
+packages=(cmake ninja-build g++ clang libclang-rt-14-dev
+          libeigen3-dev libtbb-dev libxsimd-dev libpcg-cpp-dev libbenchmark-dev doctest-dev
+          nlohmann-json3-dev libcli11-dev)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  echo "install-deps: installing ${missing[*]}"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "install-deps: all ${#packages[@]} packages present"
+fi
