@@ -70,12 +70,30 @@ const TalbotContour& contour() {
   return c;
 }
 
+// std::complex's division and sqrt take libgcc's fully IEEE-careful paths (__divdc3, csqrt), several
+// times slower than needed: every value here is finite and far from overflow (|s + lambda| < 1e160).
+inline cplx mul(cplx a, cplx b) {
+  return {a.real() * b.real() - a.imag() * b.imag(), a.real() * b.imag() + a.imag() * b.real()};
+}
+inline cplx inverse(cplx a) {
+  const double d = 1.0 / (a.real() * a.real() + a.imag() * a.imag());
+  return {a.real() * d, -a.imag() * d};
+}
+inline cplx div(cplx a, cplx b) { return mul(a, inverse(b)); }
+
 // sqrt of the product of two factors whose arguments lie in (0, pi), on the branch whose argument
-// is half the sum (in (0, pi)).
-cplx pair_sqrt(cplx a, cplx b) {
-  cplx r = std::sqrt(a * b);
-  if (r.imag() < 0) r = -r;
-  return r;
+// is half the sum, i.e. with a non-negative imaginary part. Cancellation-free in both half-planes.
+inline cplx pair_sqrt(cplx a, cplx b) {
+  const cplx w = mul(a, b);
+  const double x = w.real(), y = w.imag();
+  const double r = std::sqrt(x * x + y * y);
+  if (x >= 0) {
+    const double re = std::sqrt(0.5 * (r + x));
+    const double im = 0.5 * y / re;
+    return im < 0 ? cplx(-re, -im) : cplx(re, im);
+  }
+  const double im = std::sqrt(0.5 * (r - x));  // the branch with Im >= 0
+  return {0.5 * y / im, im};
 }
 
 void check_concentrations(const Eigen::Vector3d& kappa) {
@@ -101,7 +119,7 @@ double log_normalizer(const Eigen::Vector3d& kappa) {
   double sum = 0;
   for (int k = 0; k < kHalfNodes; ++k) {
     const cplx s = c.s[k];
-    const cplx g = c.weight[k] / (pair_sqrt(s + l1, s + l2) * pair_sqrt(s + l3, s));
+    const cplx g = div(c.weight[k], mul(pair_sqrt(s + l1, s + l2), pair_sqrt(s + l3, s)));
     sum += g.imag();
   }
   return std::log(kTwoPiSquared * sum);
@@ -120,17 +138,17 @@ NormalizerDerivatives log_normalizer_derivatives(const Eigen::Vector3d& kappa, b
     const cplx s = c.s[k];
     std::array<cplx, 4> shifted;
     for (int i = 0; i < 4; ++i) shifted[i] = s + lambda[i];
-    const cplx g = c.weight[k] / (pair_sqrt(shifted[0], shifted[1]) * pair_sqrt(shifted[2], shifted[3]));
+    const cplx g = div(c.weight[k], mul(pair_sqrt(shifted[0], shifted[1]), pair_sqrt(shifted[2], shifted[3])));
     f += g.imag();
     std::array<cplx, 3> inv;
     for (int i = 0; i < 3; ++i) {
-      inv[i] = 1.0 / shifted[i];
-      df[i] += 0.5 * (g * inv[i]).imag();
+      inv[i] = inverse(shifted[i]);
+      df[i] += 0.5 * mul(g, inv[i]).imag();
     }
     if (with_hessian) {
       for (int i = 0; i < 3; ++i) {
-        d2f(i, i) += 0.75 * (g * inv[i] * inv[i]).imag();
-        for (int j = i + 1; j < 3; ++j) d2f(i, j) += 0.25 * (g * inv[i] * inv[j]).imag();
+        d2f(i, i) += 0.75 * mul(g, mul(inv[i], inv[i])).imag();
+        for (int j = i + 1; j < 3; ++j) d2f(i, j) += 0.25 * mul(g, mul(inv[i], inv[j])).imag();
       }
     }
   }
