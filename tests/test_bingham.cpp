@@ -152,3 +152,31 @@ TEST_CASE("from_parameter_matrix is invariant under A -> A + c I") {
   asym(0, 1) += 1;
   CHECK_THROWS_WITH_AS(Bingham::from_parameter_matrix(asym), doctest::Contains("not symmetric"), std::invalid_argument);
 }
+
+TEST_CASE("batch log-density (SIMD, float and double) agrees with the scalar form") {
+  std::mt19937_64 rng(17);
+  const Bingham b({-900, -480, -27}, test::random_basis(rng));
+  const std::size_t n = 1003;  // not a multiple of any register width: the tail is exercised
+  QuaternionArray<double> qd(n);
+  QuaternionArray<float> qf(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector4d x = test::random_unit(rng);
+    qd.set(i, Quaternion::from_wxyz(x));
+    qf.set(i, Quaternionf(float(x[0]), float(x[1]), float(x[2]), float(x[3])));
+  }
+  std::vector<double> od(n);
+  std::vector<float> of(n);
+  b.log_density(qd.view(), od);
+  b.log_density(qf.view(), of);
+  // Bound of the kernel contract: 4 eps_T (sum |A_ij| + |log F|), plus float rounding of the input.
+  const double scale = b.parameter_matrix().cwiseAbs().sum() + std::abs(b.log_normalizer());
+  for (std::size_t i = 0; i < n; ++i) {
+    const double exact = b.log_density(qd[i]);
+    CHECK(std::abs(od[i] - exact) <= 4 * 2.3e-16 * scale);
+    const Quaternionf f = qf[i];
+    const double exact_f = b.log_density(Eigen::Vector4d(f.w, f.x, f.y, f.z));
+    CHECK(std::abs(of[i] - exact_f) <= 4 * 1.2e-7 * scale);
+  }
+  std::vector<double> wrong(n - 1);
+  CHECK_THROWS_AS(b.log_density(qd.view(), wrong), std::invalid_argument);
+}

@@ -1,5 +1,6 @@
 #include "bmm/models/bingham.hpp"
 
+#include "bmm/kernels/bingham_kernel.hpp"
 #include "bmm/kernels/normalizer.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -96,6 +97,14 @@ double Bingham::log_density(const Vector4& x) const {
     e += kappa_[i] * p * p;
   }
   return e - log_F_;
+}
+
+void Bingham::log_density(QuaternionSpan<float> q, std::span<float> out) const {
+  bingham_log_density(QuadraticFormCoefficients<float>::from_parameter_matrix(parameter_matrix(), log_F_), q, out);
+}
+
+void Bingham::log_density(QuaternionSpan<double> q, std::span<double> out) const {
+  bingham_log_density(QuadraticFormCoefficients<double>::from_parameter_matrix(parameter_matrix(), log_F_), q, out);
 }
 
 double Bingham::density(const Vector4& x) const { return std::exp(log_density(x)); }

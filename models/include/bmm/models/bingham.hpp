@@ -6,8 +6,11 @@
 // V = [v1 v2 v3 v4] orthonormal with columns as (w, x, y, z) quaternions; v4 is the mode.
 // Equivalently B(x) = exp(x^T A x) / F with A = V diag(k1, k2, k3, 0) V^T.
 #include "bmm/kernels/quaternion.hpp"
+#include "bmm/kernels/soa.hpp"
 
 #include <Eigen/Core>
+
+#include <span>
 
 namespace bmm {
 
@@ -50,6 +53,12 @@ class Bingham {
   double log_density(const Quaternion& q) const { return log_density(q.wxyz()); }
   double density(const Vector4& x) const;
   double density(const Quaternion& q) const { return density(q.wxyz()); }
+
+  /// out[i] = log B(q[i]) for many unit quaternions in SoA layout: the SIMD kernel of
+  /// kernels/bingham_kernel.hpp (its contract: absolute error <= 4 eps_T (sum |A_ij| + |log F|)).
+  /// Sizes must match (std::invalid_argument otherwise).
+  void log_density(QuaternionSpan<float> q, std::span<float> out) const;
+  void log_density(QuaternionSpan<double> q, std::span<double> out) const;
 
   /// Differential entropy w.r.t. the surface measure of S^3: H = log F - sum_i k_i m_i.
   double entropy() const;
