@@ -56,7 +56,9 @@ Bingham::Bingham(const Vector3& kappa, const Matrix4& V) {
                                 " (column norms " + detail + "); expected <= " +
                                 format(kOrthonormalityTolerance));
   }
-  const Matrix4 W = orthonormalize(V);
+  // Polish only what needs it: the polar step is not a bit-exact fixed point, and an already
+  // orthonormal basis (e.g. read back from JSON) must round-trip unchanged.
+  const Matrix4 W = err > 1e-14 ? orthonormalize(V) : V;
 
   // Sort K ascending, carrying the columns along; v4 (the mode) stays last.
   std::array<int, 3> order{0, 1, 2};

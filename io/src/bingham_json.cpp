@@ -1,0 +1,126 @@
+#include "bmm/io/bingham_json.hpp"
+
+#include "bmm/io/text.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <sstream>
+#include <string>
+
+namespace bmm::io {
+namespace {
+
+using Json = nlohmann::json;
+
+constexpr const char* kFormat = R"({"kappa": [k1, k2, k3], "V": [v1, v2, v3, v4]} with each v_i = [w, x, y, z])";
+
+std::string type_name(const Json& j) {
+  if (j.is_number()) return "a number";
+  if (j.is_string()) return "a string";
+  if (j.is_boolean()) return "a boolean";
+  if (j.is_null()) return "null";
+  if (j.is_array()) return "an array";
+  return "an object";
+}
+
+std::string format_double(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+// Exactly `n` numbers, each finite; `what` is how the message names the array ("field \"kappa\"",
+// "V[2]").
+template <int N>
+Eigen::Matrix<double, N, 1> read_numbers(const Json& j, const std::string& what, const std::string& source) {
+  const std::string expected = what + " must be an array of " + std::to_string(N) + " numbers, got ";
+  if (!j.is_array()) throw Error(source + ": " + expected + type_name(j));
+  if (j.size() != static_cast<std::size_t>(N)) throw Error(source + ": " + expected + std::to_string(j.size()));
+  Eigen::Matrix<double, N, 1> v;
+  for (int i = 0; i < N; ++i) {
+    const Json& e = j[static_cast<std::size_t>(i)];
+    if (!e.is_number())
+      throw Error(source + ": " + expected + type_name(e) + " at index " + std::to_string(i));
+    v[i] = e.get<double>();
+    // JSON has no NaN or Inf and nlohmann rejects overflowing literals; checked all the same.
+    if (!std::isfinite(v[i]))
+      throw Error(source + ": " + what + " element " + std::to_string(i) + " is not finite (" +
+                  format_double(v[i]) + ")");
+  }
+  return v;
+}
+
+const Json& field(const Json& j, const char* name, const std::string& source) {
+  const auto it = j.find(name);
+  if (it == j.end()) throw Error(source + ": missing field \"" + name + "\" (expected " + kFormat + ")");
+  return *it;
+}
+
+}  // namespace
+
+Bingham parse_bingham_json(std::string_view text, std::string_view source_view) {
+  const std::string source(source_view);
+  Json j;
+  try {
+    j = Json::parse(text);
+  } catch (const Json::exception& e) {
+    // what() is "[json.exception.parse_error.101] parse error at line L, column C: ..." or, for a
+    // literal beyond the double range such as 1e400, "[json.exception.out_of_range.406] number
+    // overflow parsing '1e400'": drop the bracketed tag.
+    std::string message = e.what();
+    if (const auto tag_end = message.find("] "); message.rfind("[json.exception.", 0) == 0 && tag_end != std::string::npos)
+      message.erase(0, tag_end + 2);
+    if (e.id == 406) message = "number out of range (" + message + ")";
+    throw Error(source + ": " + message);
+  }
+  if (!j.is_object()) throw Error(source + ": expected a JSON object " + kFormat + ", got " + type_name(j));
+
+  const Eigen::Vector3d kappa = read_numbers<3>(field(j, "kappa", source), "field \"kappa\"", source);
+  const Json& columns = field(j, "V", source);
+  if (!columns.is_array() || columns.size() != 4)
+    throw Error(source + ": field \"V\" must be an array of 4 quaternions [w, x, y, z] (the columns v1..v4), got " +
+                (columns.is_array() ? std::to_string(columns.size()) : type_name(columns)));
+  Eigen::Matrix4d V;
+  for (int i = 0; i < 4; ++i) {
+    const std::string name = "V[" + std::to_string(i) + "]";
+    V.col(i) = read_numbers<4>(columns[static_cast<std::size_t>(i)], name, source);
+    // Checked here, before the constructor's orthonormality test, to name the offending column.
+    const double norm = V.col(i).norm();
+    if (std::abs(norm * norm - 1) > Bingham::kOrthonormalityTolerance)
+      throw Error(source + ": " + name + " has norm " + format_double(norm) +
+                  " (each column of V must be a unit quaternion [w, x, y, z])");
+  }
+  try {
+    return Bingham(kappa, V);
+  } catch (const std::invalid_argument& e) {
+    throw Error(source + ": " + e.what());
+  }
+}
+
+Bingham read_bingham_json(const std::filesystem::path& path) {
+  return parse_bingham_json(read_text_file(path), path.string());
+}
+
+std::string format_bingham_json(const Bingham& b, const ExtraFields& extra) {
+  nlohmann::ordered_json j;
+  const auto& k = b.kappa();
+  j["kappa"] = {k[0], k[1], k[2]};
+  j["V"] = nlohmann::ordered_json::array();
+  for (int i = 0; i < 4; ++i) {
+    const auto c = b.basis().col(i);
+    j["V"].push_back({c[0], c[1], c[2], c[3]});
+  }
+  const auto m = b.mode();
+  j["mode"] = {m[0], m[1], m[2], m[3]};
+  j["logF"] = b.log_normalizer();
+  for (const auto& [name, value] : extra) j[name] = value;
+  return format_json(j.dump());
+}
+
+void write_bingham_json(const std::filesystem::path& path, const Bingham& b, const ExtraFields& extra) {
+  write_text_file(path, format_bingham_json(b, extra));
+}
+
+}  // namespace bmm::io

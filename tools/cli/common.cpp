@@ -1,0 +1,66 @@
+#include "common.hpp"
+
+#include "bmm/io/bingham_json.hpp"
+#include "bmm/io/text.hpp"
+
+#include <cstdio>
+#include <iostream>
+#include <iterator>
+#include <stdexcept>
+
+namespace bmm::cli {
+
+void require(const std::string& value, std::string_view what) {
+  if (value.empty()) throw std::invalid_argument(std::string(what) + " is required");
+}
+
+std::vector<double> parse_numbers(const std::string& text, std::size_t count, std::string_view flag) {
+  return io::parse_double_list(text, count, flag);
+}
+
+std::uint64_t parse_count(const std::string& text, std::string_view flag, std::uint64_t max) {
+  const auto parsed = io::parse_uint64(io::trim(text));
+  if (!parsed)
+    throw std::invalid_argument(std::string(flag) + ": " +
+                                io::describe_parse_failure(parsed.status, text, "a non-negative integer"));
+  if (parsed.value > max)
+    throw std::invalid_argument(std::string(flag) + ": " + text + " is too large (at most " + std::to_string(max) + ")");
+  return parsed.value;
+}
+
+std::string format_number(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.10g", v);
+  return buffer;
+}
+
+Input read_input(const std::string& path) {
+  if (path != "-") return {io::read_text_file(path), path};
+  static bool stdin_used = false;
+  if (stdin_used) throw std::invalid_argument("'-' (standard input) can be given only once");
+  stdin_used = true;
+  std::string text(std::istreambuf_iterator<char>(std::cin), {});
+  if (std::cin.bad()) throw std::runtime_error("<stdin>: read error");
+  return {std::move(text), "<stdin>"};
+}
+
+Bingham read_bingham(const std::string& path) {
+  const Input input = read_input(path);
+  return io::parse_bingham_json(input.text, input.source);
+}
+
+void check_stdin_once(std::initializer_list<std::string> paths) {
+  int count = 0;
+  for (const auto& p : paths) count += p == "-";
+  if (count > 1) throw std::invalid_argument("'-' (standard input) can be given only once");
+}
+
+void write_stdout(std::string_view text) {
+  std::cout.write(text.data(), static_cast<std::streamsize>(text.size()));
+  std::cout.flush();
+  if (!std::cout) throw std::runtime_error("cannot write to standard output");
+}
+
+void print_json(const nlohmann::ordered_json& j) { write_stdout(io::format_json(j.dump())); }
+
+}  // namespace bmm::cli

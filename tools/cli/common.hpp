@@ -1,0 +1,58 @@
+#pragma once
+// Pieces shared by the bmm subcommands: how a subcommand is registered, strict option parsing,
+// reading inputs ("-" = standard input) and writing JSON / CSV to standard output.
+#include "bmm/models/bingham.hpp"
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <functional>
+#include <initializer_list>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace bmm::cli {
+
+/// A subcommand and what to do once the command line parsed into it.
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<void()> run;
+};
+using Commands = std::vector<Command>;
+
+// Registration, one per file.
+void add_normconst_command(CLI::App& app, Commands& commands);
+void add_sample_command(CLI::App& app, Commands& commands);
+void add_fit_command(CLI::App& app, Commands& commands);
+void add_distribution_commands(CLI::App& app, Commands& commands);  // product, kl, entropy
+
+/// Throws std::invalid_argument("WHAT is required") if `value` is empty. Used instead of CLI11's
+/// required(), which CLI11 checks before unknown arguments and so would hide "--bogus" behind it.
+void require(const std::string& value, std::string_view what);
+/// Exactly `count` comma-separated finite numbers; throws std::invalid_argument naming `flag`.
+std::vector<double> parse_numbers(const std::string& text, std::size_t count, std::string_view flag);
+/// A non-negative integer (decimal digits only) that fits `max`; throws naming `flag`.
+std::uint64_t parse_count(const std::string& text, std::string_view flag, std::uint64_t max = UINT64_MAX);
+
+/// `v` with up to 10 significant digits, for messages.
+std::string format_number(double v);
+
+/// An input's bytes and the name errors should give it.
+struct Input {
+  std::string text;
+  std::string source;
+};
+/// The file at `path`, or all of standard input for "-" (allowed once per run).
+Input read_input(const std::string& path);
+Bingham read_bingham(const std::string& path);
+/// Throws before anything is read if "-" appears more than once among `paths`.
+void check_stdin_once(std::initializer_list<std::string> paths);
+
+/// Writes `text` to standard output and flushes; throws std::runtime_error if that fails.
+void write_stdout(std::string_view text);
+/// format_json of `j`, to standard output.
+void print_json(const nlohmann::ordered_json& j);
+
+}  // namespace bmm::cli
