@@ -51,7 +51,7 @@ target_include_directories(bmm SYSTEM PRIVATE $<BUILD_INTERFACE:${PCG_INCLUDE_DI
 target_compile_definitions(bmm PUBLIC EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
 target_compile_options(bmm PRIVATE -Wall -Wextra -Wpedantic
   # GCC 12 reports false positives inside Eigen's AVX-512 packet code.
-  $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
+  "$<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized;-Wno-uninitialized>")
 if(BMM_NATIVE)
   target_compile_options(bmm PRIVATE -march=native)
 endif()

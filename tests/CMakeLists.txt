@@ -1,7 +1,7 @@
 find_package(doctest REQUIRED)
 include(${doctest_DIR}/doctest.cmake)
 
-add_library(bmm_test_main OBJECT test_main.cpp)
+add_library(bmm_test_main OBJECT doctest_main.cpp)
 target_link_libraries(bmm_test_main PUBLIC doctest::doctest)
 
 # Each tests/test_*.cpp is its own executable; every TEST_CASE becomes a CTest test.

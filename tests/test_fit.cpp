@@ -42,7 +42,7 @@ TEST_CASE("fit(moments(K)) = K from 0 down to -1e5, repeated values and zeros in
 
 TEST_CASE("fit of a scatter matrix recovers K and V (W diag(K) W^T compared, signs free)") {
   std::mt19937_64 rng(21);
-  for (const Eigen::Vector3d k : {Eigen::Vector3d(-60, -20, -3), Eigen::Vector3d(-500, -500, -1)}) {
+  for (const Eigen::Vector3d& k : {Eigen::Vector3d(-60, -20, -3), Eigen::Vector3d(-500, -500, -1)}) {
     const Bingham b(k, test::random_basis(rng));
     const Bingham f = fit_bingham(b.scatter());
     CHECK((f.parameter_matrix() - b.parameter_matrix()).cwiseAbs().maxCoeff() < 1e-6 * std::abs(k[0]));
