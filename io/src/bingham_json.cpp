@@ -1,3 +1,4 @@
+#include "format_number.hpp"
 #include "bmm/io/bingham_json.hpp"
 
 #include "bmm/io/text.hpp"
@@ -5,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
-#include <sstream>
+#include <string>
 #include <string>
 
 namespace bmm::io {
@@ -24,12 +25,7 @@ std::string type_name(const Json& j) {
   return "an object";
 }
 
-std::string format_double(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string format_double(double v) { return detail::format_number(v, 6); }
 
 // Exactly `n` numbers, each finite; `what` is how the message names the array ("field \"kappa\"",
 // "V[2]").

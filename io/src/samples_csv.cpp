@@ -1,3 +1,4 @@
+#include "format_number.hpp"
 #include "bmm/io/samples_csv.hpp"
 
 #include "bmm/io/text.hpp"
@@ -7,7 +8,7 @@
 #include <charconv>
 #include <cmath>
 #include <ostream>
-#include <sstream>
+#include <string>
 #include <stdexcept>
 
 namespace bmm::io {
@@ -16,12 +17,7 @@ namespace {
 constexpr std::array<std::string_view, 5> kColumnNames = {"w", "x", "y", "z", "weight"};
 constexpr std::string_view kHeaderForm = "w,x,y,z or w,x,y,z,weight (any order)";
 
-std::string format_double(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
+std::string format_double(double v) { return detail::format_number(v, 10); }
 
 // Splits on ',' and trims each field.
 void split_fields(std::string_view line, std::vector<std::string_view>& fields) {

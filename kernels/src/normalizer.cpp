@@ -32,11 +32,13 @@
 // the principal square root of the pair's product and flip its sign if its imaginary part is negative.
 #include "bmm/kernels/normalizer.hpp"
 
+#include "format_number.hpp"
+
 #include <array>
 #include <cmath>
 #include <complex>
 #include <numbers>
-#include <sstream>
+#include <string>
 #include <stdexcept>
 
 namespace bmm {
@@ -99,11 +101,9 @@ inline cplx pair_sqrt(cplx a, cplx b) {
 void check_concentrations(const Eigen::Vector3d& kappa) {
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(kappa[i]) || kappa[i] > 0) {
-      std::ostringstream msg;
-      msg.precision(17);
-      msg << "Bingham normalizer: concentration k" << (i + 1) << " = " << kappa[i]
-          << " is invalid: every concentration must be finite and <= 0";
-      throw std::invalid_argument(msg.str());
+      throw std::invalid_argument("Bingham normalizer: concentration k" + std::to_string(i + 1) + " = " +
+                                  detail::format_number(kappa[i]) +
+                                  " is invalid: every concentration must be finite and <= 0");
     }
   }
 }

@@ -2,6 +2,7 @@
 
 #include "bmm/kernels/bingham_kernel.hpp"
 #include "bmm/kernels/normalizer.hpp"
+#include "format_number.hpp"
 
 #include <Eigen/Eigenvalues>
 
@@ -9,18 +10,13 @@
 #include <array>
 #include <cmath>
 #include <numeric>
-#include <sstream>
+#include <string>
 #include <stdexcept>
 
 namespace bmm {
 namespace {
 
-std::string format(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
+using detail::format_number;
 
 // Closest orthogonal matrix V (V^T V)^{-1/2} to an almost orthonormal basis.
 Eigen::Matrix4d orthonormalize(const Eigen::Matrix4d& V) {
@@ -41,20 +37,20 @@ Bingham::Bingham(const Vector3& kappa, const Matrix4& V) {
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(kappa[i]))
       throw std::invalid_argument("Bingham: concentration k" + std::to_string(i + 1) + " is " +
-                                  format(kappa[i]) + "; expected a finite number <= 0");
+                                  format_number(kappa[i]) + "; expected a finite number <= 0");
     if (kappa[i] > 0)
       throw std::invalid_argument("Bingham: concentration k" + std::to_string(i + 1) + " = " +
-                                  format(kappa[i]) +
+                                  format_number(kappa[i]) +
                                   " is positive; expected k <= 0 (k4 = 0 is the mode's)");
   }
   if (!V.allFinite()) throw std::invalid_argument("Bingham: basis V has a NaN or infinite entry");
   const double err = (V.transpose() * V - Matrix4::Identity()).cwiseAbs().maxCoeff();
   if (err > kOrthonormalityTolerance) {
     std::string detail;
-    for (int i = 0; i < 4; ++i) detail += (i ? ", " : "") + format(V.col(i).norm());
-    throw std::invalid_argument("Bingham: basis V is not orthonormal: max |V^T V - I| = " + format(err) +
+    for (int i = 0; i < 4; ++i) detail += (i ? ", " : "") + format_number(V.col(i).norm());
+    throw std::invalid_argument("Bingham: basis V is not orthonormal: max |V^T V - I| = " + format_number(err) +
                                 " (column norms " + detail + "); expected <= " +
-                                format(kOrthonormalityTolerance));
+                                format_number(kOrthonormalityTolerance));
   }
   // Polish only what needs it: the polar step is not a bit-exact fixed point, and an already
   // orthonormal basis (e.g. read back from JSON) must round-trip unchanged.
@@ -79,7 +75,7 @@ Bingham Bingham::from_parameter_matrix(const Matrix4& A) {
   const double asym = (A - A.transpose()).cwiseAbs().maxCoeff();
   if (asym > 1e-9 * std::max(1.0, A.cwiseAbs().maxCoeff()))
     throw std::invalid_argument("Bingham: parameter matrix A is not symmetric (max |A - A^T| = " +
-                                format(asym) + ")");
+                                format_number(asym) + ")");
   Eigen::SelfAdjointEigenSolver<Matrix4> eig(0.5 * (A + A.transpose()));
   const Vector4 c = eig.eigenvalues();  // ascending
   return Bingham(Vector3(c[0] - c[3], c[1] - c[3], c[2] - c[3]), eig.eigenvectors());

@@ -1,34 +1,26 @@
 #include "bmm/models/fit.hpp"
 
 #include "bmm/kernels/normalizer.hpp"
+#include "format_number.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
+#include <string>
 #include <stdexcept>
 
 namespace bmm {
-namespace {
-
-std::string format(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
-
-}  // namespace
+using detail::format_number;
 
 std::string FitOptions::validate() const {
   if (!(std::isfinite(min_kappa) && min_kappa < 0))
-    return "FitOptions: min_kappa = " + format(min_kappa) + " must be finite and < 0";
+    return "FitOptions: min_kappa = " + format_number(min_kappa) + " must be finite and < 0";
   if (min_kappa < kMinTestedConcentration)
-    return "FitOptions: min_kappa = " + format(min_kappa) + " is below the normalizer's tested range " +
-           format(kMinTestedConcentration);
-  if (!(tolerance > 0 && tolerance < 1)) return "FitOptions: tolerance = " + format(tolerance) + " must be in (0, 1)";
+    return "FitOptions: min_kappa = " + format_number(min_kappa) + " is below the normalizer's tested range " +
+           format_number(kMinTestedConcentration);
+  if (!(tolerance > 0 && tolerance < 1)) return "FitOptions: tolerance = " + format_number(tolerance) + " must be in (0, 1)";
   if (max_iterations < 1) return "FitOptions: max_iterations must be >= 1";
   return {};
 }
@@ -42,14 +34,14 @@ Eigen::Vector3d fit_concentrations(const Eigen::Vector3d& m, const FitOptions& o
   if (const std::string err = options.validate(); !err.empty()) throw std::invalid_argument(err);
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(m[i]) || m[i] < 0 || m[i] > 1)
-      throw std::invalid_argument("fit: scatter eigenvalue m" + std::to_string(i + 1) + " = " + format(m[i]) +
+      throw std::invalid_argument("fit: scatter eigenvalue m" + std::to_string(i + 1) + " = " + format_number(m[i]) +
                                   " must be in [0, 1]");
   }
   const double m4 = 1.0 - m.sum();
   if (m4 < m.maxCoeff() - 1e-12)
-    throw std::invalid_argument("fit: the mode's eigenvalue m4 = 1 - m1 - m2 - m3 = " + format(m4) +
-                                " must be the largest (got m = " + format(m[0]) + ", " + format(m[1]) + ", " +
-                                format(m[2]) + ")");
+    throw std::invalid_argument("fit: the mode's eigenvalue m4 = 1 - m1 - m2 - m3 = " + format_number(m4) +
+                                " must be the largest (got m = " + format_number(m[0]) + ", " + format_number(m[1]) + ", " +
+                                format_number(m[2]) + ")");
 
   const double lo = options.min_kappa;
   auto clamp = [&](Eigen::Vector3d k) {
@@ -102,21 +94,21 @@ Eigen::Vector3d fit_concentrations(const Eigen::Vector3d& m, const FitOptions& o
     k = next;
   }
   throw std::runtime_error("fit: Newton did not converge in " + std::to_string(options.max_iterations) +
-                           " iterations for m = " + format(m[0]) + ", " + format(m[1]) + ", " + format(m[2]));
+                           " iterations for m = " + format_number(m[0]) + ", " + format_number(m[1]) + ", " + format_number(m[2]));
 }
 
 Bingham fit_bingham(const Eigen::Matrix4d& scatter, const FitOptions& options) {
   if (!scatter.allFinite()) throw std::invalid_argument("fit: scatter matrix has a NaN or infinite entry");
   const double asym = (scatter - scatter.transpose()).cwiseAbs().maxCoeff();
-  if (asym > 1e-9) throw std::invalid_argument("fit: scatter matrix is not symmetric (max |S - S^T| = " + format(asym) + ")");
+  if (asym > 1e-9) throw std::invalid_argument("fit: scatter matrix is not symmetric (max |S - S^T| = " + format_number(asym) + ")");
   const double trace = scatter.trace();
-  if (!(trace > 0)) throw std::invalid_argument("fit: scatter matrix has trace " + format(trace) + "; expected 1");
+  if (!(trace > 0)) throw std::invalid_argument("fit: scatter matrix has trace " + format_number(trace) + "; expected 1");
   if (std::abs(trace - 1.0) > 1e-6)
-    throw std::invalid_argument("fit: scatter matrix has trace " + format(trace) + "; expected 1 (E[x x^T] of unit quaternions)");
+    throw std::invalid_argument("fit: scatter matrix has trace " + format_number(trace) + "; expected 1 (E[x x^T] of unit quaternions)");
 
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(0.5 * (scatter + scatter.transpose()));
   Eigen::Vector4d e = eig.eigenvalues();  // ascending: the largest belongs to the mode v4
-  if (e[0] < -1e-9) throw std::invalid_argument("fit: scatter matrix is not positive semi-definite (eigenvalue " + format(e[0]) + ")");
+  if (e[0] < -1e-9) throw std::invalid_argument("fit: scatter matrix is not positive semi-definite (eigenvalue " + format_number(e[0]) + ")");
   e = e.cwiseMax(0.0);
   e /= e.sum();
   const Eigen::Vector3d k = fit_concentrations(e.head<3>(), options);
@@ -139,10 +131,10 @@ Eigen::Matrix4d scatter_matrix(QuaternionSpan<double> samples, std::span<const d
     const double norm2 = w * w + x * x + y * y + z * z;
     if (!std::isfinite(norm2) || std::abs(norm2 - 1.0) > 2e-6)
       throw std::invalid_argument("fit: sample " + std::to_string(i) + " is not a unit quaternion (|q| = " +
-                                  format(std::sqrt(norm2)) + ")");
+                                  format_number(std::sqrt(norm2)) + ")");
     const double c = weights.empty() ? 1.0 : weights[i];
     if (!std::isfinite(c) || c < 0)
-      throw std::invalid_argument("fit: weight " + std::to_string(i) + " = " + format(c) + " must be finite and >= 0");
+      throw std::invalid_argument("fit: weight " + std::to_string(i) + " = " + format_number(c) + " must be finite and >= 0");
     total += c;
     s[0] += c * w * w;
     s[1] += c * w * x;
