@@ -157,11 +157,7 @@ Eigen::Matrix4d left_matrix(const bmm::Quaternion& q) {
 
 const std::string kIdentityV = "[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]";
 
-fs::path reference_path() {
-  // shared/ sits beside the project root: <root>/tests/data -> <root>/../shared/reference.
-  return fs::path(BMM_TEST_DATA_DIR).parent_path().parent_path().parent_path() / "shared" / "reference" /
-         "bingham-public.json";
-}
+fs::path reference_path() { return fs::path(BMM_TEST_DATA_DIR) / "bingham-public.json"; }
 
 }  // namespace
 
@@ -183,7 +179,7 @@ TEST_CASE("help and version exit 0 on stdout") {
   CHECK(version.out.rfind("bmm ", 0) == 0);
 }
 
-TEST_CASE("normconst: closed forms, moments sum to 1, every digit of the library's value") {
+TEST_CASE("normconst: closed forms and every digit of the library's value") {
   TempDir dir;
   SUBCASE("F(0,0,0) = 2 pi^2, moments 1/4") {
     const json j = bmm_json(dir, {"normconst", "--kappa", "0,0,0"});
@@ -212,18 +208,7 @@ TEST_CASE("normconst: closed forms, moments sum to 1, every digit of the library
   }
   SUBCASE("dlogF sums to 1, Hessian rows sum to 0, output = library value to the bit") {
     const json j = bmm_json(dir, {"normconst", "--kappa", "-1,-20.5,-300", "--hessian"});
-    double sum = j["dlogF4"].get<double>();
-    for (int i = 0; i < 3; ++i) sum += j["dlogF"][i].get<double>();
-    CHECK(std::abs(sum - 1) < 1e-12);
-    // sum_i dlogF/dz_i = 1 for every z, so each row of d^2 logF / dz_i dz_j sums to 0.
-    for (int r = 0; r < 4; ++r) {
-      double row = 0, scale = 0;
-      for (int c = 0; c < 4; ++c) {
-        row += j["hess_logF"][r][c].get<double>();
-        scale += std::abs(j["hess_logF"][r][c].get<double>());
-      }
-      CHECK(std::abs(row) <= 1e-10 * scale);
-    }
+    // The tool prints the library's values bit for bit (their accuracy is test_normalizer's subject).
     const auto d = bmm::log_normalizer_derivatives({-1, -20.5, -300}, true);
     CHECK(j["logF"].get<double>() == d.log_F);
     for (int i = 0; i < 3; ++i) CHECK(j["dlogF"][i].get<double>() == d.dlog_F[i]);

@@ -50,15 +50,17 @@ TEST_CASE("fit of a scatter matrix recovers K and V (W diag(K) W^T compared, sig
 }
 
 TEST_CASE("fit(sample(B)) recovers B within the sampling error") {
-  // The scatter eigenvalues of n i.i.d. samples have standard error ~ sqrt(Var(x_i^2) / n); the fitted
-  // k_i = -1/(2 m_i) (peaked limit) then has relative error ~ sqrt(2/n). With n = 200000 that is 0.3%;
-  // the check allows 5 of those standard errors.
+  // The ML estimate of the natural parameters K is asymptotically normal with covariance H^-1 / n,
+  // H the Hessian of log F (the Fisher information of an exponential family); eigenvector estimation
+  // adds only second-order terms to the eigenvalues. Critical value: 5 standard errors per entry.
   std::mt19937_64 rng(8);
   const Bingham b({-200, -40, -5}, test::random_basis(rng));
   const std::size_t n = 200000;
   const QuaternionArray<double> s = sample(b, n, 1234);
   const Bingham f = fit_bingham(s.view());
-  for (int i = 0; i < 3; ++i) CHECK(relative_error(f.kappa()[i], b.kappa()[i]) < 5 * std::sqrt(2.0 / n) * 3);
+  const Eigen::Matrix3d H = log_normalizer_derivatives(b.kappa(), true).hess_log_F.topLeftCorner<3, 3>();
+  const Eigen::Matrix3d cov = H.inverse() / double(n);
+  for (int i = 0; i < 3; ++i) CHECK(std::abs(f.kappa()[i] - b.kappa()[i]) < 5 * std::sqrt(cov(i, i)));
   CHECK(std::abs(std::abs(f.mode().dot(b.mode())) - 1) < 1e-4);
 }
 

@@ -64,7 +64,7 @@ TEST_CASE("F, dlogF and the Hessian match the 30-digit reference grid (0 .. -500
   MESSAGE("grid: max rel err F " << worst_F << ", dlogF " << worst_d << ", Hessian " << worst_h);
   CHECK(worst_F <= 1e-12);
   CHECK(worst_d <= 1e-10);
-  CHECK(worst_h <= 1e-9);
+  CHECK(worst_h <= 2e-10);  // the contract in normalizer.hpp
 }
 
 TEST_CASE("special values and F(0) = 2 pi^2") {
@@ -77,8 +77,8 @@ TEST_CASE("special values and F(0) = 2 pi^2") {
   }
 }
 
-TEST_CASE("closed forms down to k = -1e6: F(-a,-a,0), F(-a,0,0), F(-k,-k,-k) and their derivatives") {
-  for (double a : {1e-3, 0.5, 3.0, 40.0, 900.0, 5e3, 1e4, 1e5, 1e6}) {
+TEST_CASE("closed forms down to k = -1e12: F(-a,-a,0), F(-a,0,0), F(-k,-k,-k) and their derivatives") {
+  for (double a : {1e-3, 0.5, 3.0, 40.0, 900.0, 5e3, 1e4, 1e5, 1e6, 1e8, 1e10, 1e12}) {
     // F(-a,-a,0) = 2 pi^2 (1 - e^-a)/a; each of the two equal moments is half of
     // -d/da log F = 1/a - e^-a / (1 - e^-a).
     const NormalizerDerivatives d = log_normalizer_derivatives({-a, -a, 0});
@@ -87,7 +87,9 @@ TEST_CASE("closed forms down to k = -1e6: F(-a,-a,0), F(-a,0,0), F(-k,-k,-k) and
     const double m = 0.5 * (1 / a - std::exp(-a) / -std::expm1(-a));
     CHECK(relative_error(d.dlog_F[0], m) <= 1e-10);
     CHECK(relative_error(d.dlog_F[1], m) <= 1e-10);
-    CHECK(std::abs(d.dlog_F.sum() - 1) <= 1e-15);
+    // k3 = k4 = 0: the third moment (computed on the contour) and the fourth (1 - the others) agree.
+    CHECK(relative_error(d.dlog_F[2], 0.5 - m) <= 1e-10);
+    CHECK(relative_error(d.dlog_F[3], 0.5 - m) <= 1e-10);
 
     CHECK(relative_error(std::exp(log_normalizer({-a, 0, 0})), double(F_a00(a))) <= 1e-12);
     // 1F1 is evaluated here only where its asymptotic series is exact to long double.
@@ -104,12 +106,21 @@ TEST_CASE("F against a direct numerical integral over S^3") {
     CHECK(relative_error(std::exp(log_normalizer(k)), direct) <= 1e-12);
     // The moments are E[x_i^2] under the normalized density.
     const NormalizerDerivatives d = log_normalizer_derivatives(k);
-    for (int i = 0; i < 3; ++i) {
+    for (int i = 0; i < 4; ++i) {
       const double mi = test::integrate_sphere([&](const Eigen::Vector4d& x) {
         return x[i] * x[i] * std::exp(k[0] * x[0] * x[0] + k[1] * x[1] * x[1] + k[2] * x[2] * x[2]);
       }) / direct;
       CHECK(relative_error(d.dlog_F[i], mi) <= 1e-10);
     }
+    // Hessian entries are covariances of the squared coordinates, including the z4 row and column.
+    const NormalizerDerivatives h = log_normalizer_derivatives(k, true);
+    for (int i = 0; i < 4; ++i)
+      for (int j = i; j < 4; ++j) {
+        const double e = test::integrate_sphere([&](const Eigen::Vector4d& x) {
+          return x[i] * x[i] * x[j] * x[j] * std::exp(k[0] * x[0] * x[0] + k[1] * x[1] * x[1] + k[2] * x[2] * x[2]);
+        }) / direct;
+        CHECK(std::abs(h.hess_log_F(i, j) - (e - h.dlog_F[i] * h.dlog_F[j])) <= 2e-10 * std::max(std::abs(h.hess_log_F(i, i)), std::abs(h.hess_log_F(j, j))));
+      }
   }
 }
 
@@ -152,4 +163,6 @@ TEST_CASE("invalid concentrations are rejected with a message naming them") {
   CHECK_THROWS_WITH_AS(log_normalizer({nan, -1, -3}), doctest::Contains("k1"), std::invalid_argument);
   CHECK_THROWS_WITH_AS(log_normalizer_derivatives({-1, -1, INFINITY}), doctest::Contains("k3"), std::invalid_argument);
   CHECK_THROWS_AS(log_normalizer({-1, -1, -INFINITY}), std::invalid_argument);
+  CHECK_THROWS_WITH_AS(log_normalizer({-1e13, -1, -1}), doctest::Contains("and >= -1e+12"), std::invalid_argument);
+  CHECK(std::isfinite(log_normalizer({kMinConcentration, kMinConcentration, kMinConcentration})));
 }

@@ -466,6 +466,24 @@ TEST_CASE("same seed gives bit-identical samples on 1 and 2 threads and other se
   }
 }
 
+TEST_CASE("first_stream selects the PCG streams: offsets reproduce later blocks, disjoint ranges differ") {
+  const bmm::Bingham b({-40, -10, -2}, Eigen::Matrix4d::Identity());
+  for (const auto method : {bmm::SamplingMethod::exact, bmm::SamplingMethod::metropolis_hastings}) {
+    bmm::SamplingOptions o;
+    o.method = method;
+    o.block_size = 100;
+    const bmm::QuaternionArray<double> all = bmm::sample(b, 300, 5, o);
+    o.first_stream = 1;
+    const bmm::QuaternionArray<double> later = bmm::sample(b, 200, 5, o);
+    for (std::size_t i = 0; i < 200; ++i) CHECK(later[i] == all[100 + i]);
+    o.first_stream = std::uint64_t{1} << 32;
+    const bmm::QuaternionArray<double> other = bmm::sample(b, 300, 5, o);
+    std::size_t equal = 0;
+    for (std::size_t i = 0; i < 300; ++i) equal += other[i] == all[i];
+    CHECK(equal == 0);
+  }
+}
+
 TEST_CASE("every sample is a unit quaternion") {
   for (const auto& k : moment_cases()) {
     const Bingham b = make_bingham(k[0], k[1], k[2]);

@@ -7,7 +7,6 @@
 
 #include <cmath>
 #include <string>
-#include <string>
 
 namespace bmm::io {
 namespace {

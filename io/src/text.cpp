@@ -119,6 +119,18 @@ using Json = nlohmann::ordered_json;
 
 bool is_scalar(const Json& j) { return !j.is_object() && !j.is_array(); }
 
+// Floating-point numbers with 17 significant digits (the CLI contract: full double precision; 17
+// digits always round-trip), kept recognizably floating (a '.' or an exponent). Everything else as
+// nlohmann writes it.
+std::string dump_scalar(const Json& j) {
+  if (!j.is_number_float() || !std::isfinite(j.get<double>())) return j.dump();
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.17g", j.get<double>());
+  std::string text = buffer;
+  if (text.find_first_of(".eE") == std::string::npos) text += ".0";
+  return text;
+}
+
 void format_value(const Json& j, int indent, std::string& out) {
   const std::string inner(static_cast<std::size_t>(indent + 2), ' ');
   if (j.is_object() && !j.empty()) {
@@ -142,7 +154,7 @@ void format_value(const Json& j, int indent, std::string& out) {
       out += "[";
       for (std::size_t i = 0; i < j.size(); ++i) {
         if (i) out += ", ";
-        out += j[i].dump();
+        out += dump_scalar(j[i]);
       }
       out += "]";
     } else {
@@ -157,7 +169,7 @@ void format_value(const Json& j, int indent, std::string& out) {
       out += ']';
     }
   } else {
-    out += j.dump();  // scalars, {} and []
+    out += is_scalar(j) ? dump_scalar(j) : j.dump();  // scalars, {} and []
   }
 }
 

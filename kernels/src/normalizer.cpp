@@ -24,8 +24,8 @@
 // size of the lambda_i: no table, no range limit, no overflow (G is O(lambda^-3/2) where F is).
 //
 // Accuracy (measured against the 30-digit reference grid of tests/data and closed forms down to
-// z = -1e7): N = 28 gives |dF/F| <= 4e-14 and |d(dlogF)/dlogF| <= 5e-13; fewer nodes lose discretization
-// accuracy, more nodes lose to rounding (the terms grow like e^{0.17 N}).
+// z = -1e12): N = 28 gives |dF/F| <= 2.3e-14 and |d(dlogF)/dlogF| <= 1e-12; fewer nodes lose
+// discretization accuracy, more nodes lose to rounding (the terms grow like e^{0.17 N}).
 //
 // Branches: (s + lambda_i)^{-1/2} is the principal branch of each factor. For Im s > 0 every
 // arg(s + lambda_i) lies in (0, pi), so the product of a pair has its half-argument in (0, pi): take
@@ -100,15 +100,22 @@ inline cplx pair_sqrt(cplx a, cplx b) {
 
 void check_concentrations(const Eigen::Vector3d& kappa) {
   for (int i = 0; i < 3; ++i) {
-    if (!std::isfinite(kappa[i]) || kappa[i] > 0) {
+    if (!(kappa[i] >= kMinConcentration && kappa[i] <= 0)) {  // also false for NaN
       throw std::invalid_argument("Bingham normalizer: concentration k" + std::to_string(i + 1) + " = " +
                                   detail::format_number(kappa[i]) +
-                                  " is invalid: every concentration must be finite and <= 0");
+                                  " is invalid: every concentration must be <= 0 (and >= " +
+                                  detail::format_number(kMinConcentration, 3) + ")");
     }
   }
 }
 
 constexpr double kTwoPiSquared = 2.0 * std::numbers::pi * std::numbers::pi;
+
+// F > 0 always holds in the accepted range; never let a NaN escape if that were ever violated.
+double log_of_positive(double F) {
+  if (!(F > 0 && F < INFINITY)) throw std::runtime_error("Bingham normalizer: quadrature gave F = " + detail::format_number(F));
+  return std::log(F);
+}
 
 }  // namespace
 
@@ -122,7 +129,7 @@ double log_normalizer(const Eigen::Vector3d& kappa) {
     const cplx g = div(c.weight[k], mul(pair_sqrt(s + l1, s + l2), pair_sqrt(s + l3, s)));
     sum += g.imag();
   }
-  return std::log(kTwoPiSquared * sum);
+  return log_of_positive(kTwoPiSquared * sum);
 }
 
 NormalizerDerivatives log_normalizer_derivatives(const Eigen::Vector3d& kappa, bool with_hessian) {
@@ -154,7 +161,7 @@ NormalizerDerivatives log_normalizer_derivatives(const Eigen::Vector3d& kappa, b
   }
 
   NormalizerDerivatives out;
-  out.log_F = std::log(kTwoPiSquared * f);
+  out.log_F = log_of_positive(kTwoPiSquared * f);
   for (int i = 0; i < 3; ++i) out.dlog_F[i] = df[i] / f;
   // The four moments sum to one; the fourth (the mode's, >= 1/4) loses nothing by the subtraction.
   out.dlog_F[3] = 1.0 - out.dlog_F[0] - out.dlog_F[1] - out.dlog_F[2];

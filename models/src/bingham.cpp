@@ -44,13 +44,18 @@ Bingham::Bingham(const Vector3& kappa, const Matrix4& V) {
                                   " is positive; expected k <= 0 (k4 = 0 is the mode's)");
   }
   if (!V.allFinite()) throw std::invalid_argument("Bingham: basis V has a NaN or infinite entry");
-  const double err = (V.transpose() * V - Matrix4::Identity()).cwiseAbs().maxCoeff();
+  Eigen::Index worst_i = 0, worst_j = 0;
+  const double err = (V.transpose() * V - Matrix4::Identity()).cwiseAbs().maxCoeff(&worst_i, &worst_j);
   if (err > kOrthonormalityTolerance) {
-    std::string detail;
-    for (int i = 0; i < 4; ++i) detail += (i ? ", " : "") + format_number(V.col(i).norm());
-    throw std::invalid_argument("Bingham: basis V is not orthonormal: max |V^T V - I| = " + format_number(err) +
-                                " (column norms " + detail + "); expected <= " +
-                                format_number(kOrthonormalityTolerance));
+    const std::string what =
+        worst_i == worst_j
+            ? "column v" + std::to_string(worst_i + 1) + " has norm " + format_number(V.col(worst_i).norm())
+            : "columns v" + std::to_string(std::min(worst_i, worst_j) + 1) + " and v" +
+                  std::to_string(std::max(worst_i, worst_j) + 1) +
+                  " have dot product " + format_number(V.col(worst_i).dot(V.col(worst_j)));
+    throw std::invalid_argument("Bingham: basis V is not orthonormal: " + what + " (max |V^T V - I| = " +
+                                format_number(err, 3) + ", expected <= " +
+                                format_number(kOrthonormalityTolerance, 3) + ")");
   }
   // Polish only what needs it: the polar step is not a bit-exact fixed point, and an already
   // orthonormal basis (e.g. read back from JSON) must round-trip unchanged.

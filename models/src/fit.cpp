@@ -17,9 +17,9 @@ using detail::format_number;
 std::string FitOptions::validate() const {
   if (!(std::isfinite(min_kappa) && min_kappa < 0))
     return "FitOptions: min_kappa = " + format_number(min_kappa) + " must be finite and < 0";
-  if (min_kappa < kMinTestedConcentration)
-    return "FitOptions: min_kappa = " + format_number(min_kappa) + " is below the normalizer's tested range " +
-           format_number(kMinTestedConcentration);
+  if (min_kappa < kMinConcentration)
+    return "FitOptions: min_kappa = " + format_number(min_kappa) + " is below the normalizer's range " +
+           format_number(kMinConcentration, 3);
   if (!(tolerance > 0 && tolerance < 1)) return "FitOptions: tolerance = " + format_number(tolerance) + " must be in (0, 1)";
   if (max_iterations < 1) return "FitOptions: max_iterations must be >= 1";
   return {};
@@ -128,10 +128,10 @@ Eigen::Matrix4d scatter_matrix(QuaternionSpan<double> samples, std::span<const d
   double total = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const double w = samples.w[i], x = samples.x[i], y = samples.y[i], z = samples.z[i];
-    const double norm2 = w * w + x * x + y * y + z * z;
-    if (!std::isfinite(norm2) || std::abs(norm2 - 1.0) > 2e-6)
+    if (!is_unit(Quaternion(w, x, y, z)))
       throw std::invalid_argument("fit: sample " + std::to_string(i) + " is not a unit quaternion (|q| = " +
-                                  format_number(std::sqrt(norm2)) + ")");
+                                  format_number(Quaternion(w, x, y, z).norm()) + ", expected within " +
+                                  format_number(kUnitNormTolerance, 3) + " of 1)");
     const double c = weights.empty() ? 1.0 : weights[i];
     if (!std::isfinite(c) || c < 0)
       throw std::invalid_argument("fit: weight " + std::to_string(i) + " = " + format_number(c) + " must be finite and >= 0");
@@ -156,7 +156,7 @@ Eigen::Matrix4d scatter_matrix(QuaternionSpan<double> samples, std::span<const d
 
 Bingham fit_bingham(QuaternionSpan<double> samples, std::span<const double> weights, const FitOptions& options) {
   Eigen::Matrix4d S = scatter_matrix(samples, weights);
-  S /= S.trace();  // exactly unit trace: the samples are unit only to within 1e-6
+  S /= S.trace();  // exactly unit trace: the samples are unit only to within kUnitNormTolerance
   return fit_bingham(S, options);
 }
 

@@ -16,10 +16,10 @@ std::string SamplingOptions::validate() const {
   if (method != SamplingMethod::metropolis_hastings && method != SamplingMethod::exact)
     return "SamplingOptions.method must be metropolis_hastings or exact (got enum value " +
            std::to_string(static_cast<int>(method)) + ")";
-  if (burn_in < 0)
-    return "SamplingOptions.burn_in must be >= 0 (got " + std::to_string(burn_in) + ")";
-  if (thinning < 1)
-    return "SamplingOptions.thinning must be >= 1 (got " + std::to_string(thinning) + ")";
+  if (burn_in < 0 || burn_in > 1000000)
+    return "SamplingOptions.burn_in must be in [0, 1000000] (got " + std::to_string(burn_in) + ")";
+  if (thinning < 1 || thinning > 10000)
+    return "SamplingOptions.thinning must be in [1, 10000] (got " + std::to_string(thinning) + ")";
   if (block_size < 1) return "SamplingOptions.block_size must be >= 1 (got 0)";
   return {};
 }
@@ -199,7 +199,7 @@ SamplingSummary run_blocks(const Setup& setup, std::uint64_t seed,
   tbb::parallel_for(std::size_t{0}, n_blocks, [&](std::size_t block) {
     const std::size_t begin = block * options.block_size;
     const std::size_t count = std::min(options.block_size, n - begin);
-    RandomStream rng(seed, block);
+    RandomStream rng(seed, options.first_stream + block);
     counts[block] = block_function(setup, rng, out.subspan(begin, count));
   });
   SamplingSummary summary;

@@ -19,7 +19,7 @@
 namespace bmm::io {
 
 /// Largest accepted | |q| - 1 | of a sample.
-inline constexpr double kUnitNormTolerance = 1e-6;
+using bmm::kUnitNormTolerance;  // (kernels/quaternion.hpp)
 
 struct SampleSet {
   QuaternionArray<double> samples;

@@ -54,6 +54,14 @@ struct QuaternionT {
   }
 };
 
+/// Inputs (sample files, fits) accept a quaternion as unit when | |q| - 1 | <= this.
+inline constexpr double kUnitNormTolerance = 1e-6;
+
+template <class T>
+bool is_unit(const QuaternionT<T>& q) {
+  return std::abs(q.norm() - T(1)) <= T(kUnitNormTolerance);  // false for NaN
+}
+
 using Quaternion = QuaternionT<double>;
 using Quaternionf = QuaternionT<float>;
 

@@ -1,8 +1,9 @@
 #pragma once
 // Drawing samples from a Bingham distribution, deterministic for a seed on any thread count.
 //
-// Work is cut into fixed blocks of `block_size` samples; block b draws from PCG stream b of the
-// seed, so the output depends on (seed, n, options) only, never on how oneTBB schedules blocks.
+// Work is cut into fixed blocks of `block_size` samples; block b draws from PCG stream
+// first_stream + b of the seed, so the output depends on (seed, n, options) only, never on how
+// oneTBB schedules blocks.
 //
 // Both samplers work in the Bingham's eigenbasis (coordinates c = V^T x) and rotate by V at the end.
 // metropolis_hastings (Glover): proposal x' = y / |y|, y ~ N(0, S), S = V diag(m) V^T the scatter
@@ -32,12 +33,16 @@ enum class SamplingMethod {
 
 struct SamplingOptions {
   SamplingMethod method = SamplingMethod::exact;
-  /// MH: proposals discarded at the start of each chain (chains start at the mode).
+  /// MH: proposals discarded at the start of each chain (chains start at the mode); <= 1e6.
   int burn_in = 100;
-  /// MH: keep every `thinning`-th state of the chain.
+  /// MH: keep every `thinning`-th state of the chain; <= 1e4.
   int thinning = 1;
   /// Samples per block: one PCG stream (and, for MH, one chain) per block.
   std::size_t block_size = 4096;
+  /// Block b uses PCG stream first_stream + b. Two calls with the same seed and first_stream draw
+  /// the same variates; callers sampling several distributions under one seed (one per mixture
+  /// component, say) give each call a disjoint stream range, e.g. first_stream = component << 32.
+  std::uint64_t first_stream = 0;
 
   /// Empty if valid, otherwise what is wrong.
   std::string validate() const;
