@@ -29,7 +29,10 @@ find_path(PCG_INCLUDE_DIR pcg_random.hpp REQUIRED)  # libpcg-cpp-dev is header-o
 add_library(bmm)
 add_library(bmm::bmm ALIAS bmm)
 set_target_properties(bmm PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME bmm)
-foreach(layer kernels models io)
+foreach(layer kernels models io engine)
+  if(NOT EXISTS ${PROJECT_SOURCE_DIR}/${layer}/include)
+    continue()  # a layer with no code yet
+  endif()
   file(GLOB layer_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${layer}/src/*.cpp)
   target_sources(bmm PRIVATE ${layer_sources})
   target_include_directories(bmm PUBLIC
