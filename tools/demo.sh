@@ -6,35 +6,36 @@ cd "$(dirname "$0")/.."
 bash tools/install-deps.sh >/dev/null
 cmake --preset release >/dev/null
 cmake --build --preset release -j "$(nproc)" --target bmm_cli >/dev/null
-bmm=build/release/tools/bmm
+export PATH="$PWD/build/release/tools:$PATH"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
+cd "$work"
 
 run() { echo "\$ $*"; "$@"; echo; }
 
-echo "# 1. The normalization constant, exact from 0 to -1e6 (paper eq. 4)"
-run $bmm normconst --kappa -900,-480,-27
-run $bmm normconst --kappa -100000,-100000,-100000
+echo "# 1. The normalization constant, exact for every k in [-1e12, 0] (paper eq. 4)"
+run bmm normconst --kappa -900,-480,-27
+run bmm normconst --kappa -100000,-100000,-100000
 
 echo "# 2. A measurement-noise Bingham rotated 30 degrees about z (paper eq. 15 with kappa = -60)"
 c=0.96592582628906831; s=0.25881904510252074
-cat > "$work/B.json" <<JSON
+cat > "B.json" <<JSON
 {"kappa": [-60, -60, -60], "V": [[0, 1, 0, 0], [0, 0, 1, 0], [-$s, 0, 0, $c], [$c, 0, 0, $s]]}
 JSON
-echo "\$ cat B.json"; cat "$work/B.json"; echo
+echo "\$ cat B.json"; cat "B.json"; echo
 echo "\$ bmm sample B.json -n 100000 --seed 1 --method exact > samples.csv   (first 3 rows)"
-$bmm sample "$work/B.json" -n 100000 --seed 1 --method exact > "$work/samples.csv"
-head -4 "$work/samples.csv"; echo
+bmm sample "B.json" -n 100000 --seed 1 --method exact > "samples.csv"
+head -4 "samples.csv"; echo
 echo "# 3. Fitting the 100,000 samples recovers kappa = -60 and the mode"
-run $bmm fit "$work/samples.csv"
-$bmm sample "$work/B.json" -n 100000 --seed 1 --method mh > "$work/samples_mh.csv"
+run bmm fit "samples.csv"
+bmm sample "B.json" -n 100000 --seed 1 --method mh > "samples_mh.csv"
 echo "\$ bmm fit samples_mh.csv   (same, from Glover's Metropolis-Hastings sampler)"
-$bmm fit "$work/samples_mh.csv"; echo
+bmm fit "samples_mh.csv"; echo
 
 echo "# 4. Fusing two measurements: the product of two Binghams and the log of its integral"
-cat > "$work/A.json" <<JSON
+cat > "A.json" <<JSON
 {"kappa": [-900, -480, 0], "V": [[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [1, 0, 0, 0]]}
 JSON
-run $bmm product "$work/A.json" "$work/B.json"
-run $bmm kl "$work/A.json" "$work/B.json"
-run $bmm entropy "$work/B.json"
+run bmm product "A.json" "B.json"
+run bmm kl "A.json" "B.json"
+run bmm entropy "B.json"
