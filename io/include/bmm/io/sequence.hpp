@@ -1,0 +1,86 @@
+#pragma once
+// Measurement sequences as CSV (the formats are documented in docs/formats.md):
+//
+//   rotation-measurement sequence (paper III-A)   view,w,x,y,z
+//   view-classification sequence (paper III-B)    view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1}
+//   training view directions (object frame)       x,y,z
+//
+// The header is required and its columns are fixed, in this order. View numbers are non-negative
+// integers, strictly increasing (gaps allowed: a view without a detection is simply missing).
+// Quaternions are (w, x, y, z), Hamilton, unit within 1e-6; they are returned as written (the
+// measurement models normalize), so that a file written by the writers below reads back bit for bit.
+// Class probabilities are >= 0 and sum to 1 within 1e-6 per row, also returned as written.
+// Directions are unit 3-vectors within 1e-6 and are returned normalized.
+//
+// Fields may carry surrounding spaces or tabs, lines may end in CRLF, a UTF-8 byte-order mark is
+// skipped, blank lines may follow the data (not interrupt it). Numbers are parsed strictly (the whole
+// field; NaN and Inf rejected). Every reader throws io::Error (a std::invalid_argument) naming the
+// first problem as "SOURCE:LINE: column \"w\": 'abc' is not a number".
+#include "bmm/io/error.hpp"
+#include "bmm/kernels/quaternion.hpp"
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <iosfwd>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace bmm::io {
+
+/// One measured object orientation (world from object) per view.
+struct RotationSequence {
+  std::vector<std::uint64_t> views;
+  std::vector<Quaternion> orientations;
+
+  std::size_t size() const { return views.size(); }
+};
+
+/// Per view: the camera orientation (camera to world) and the class probabilities p(D = d | f) over
+/// the D training directions, row-major (probabilities[i * D + d]).
+struct ViewSequence {
+  std::size_t direction_count = 0;  ///< D, from the header
+  std::vector<std::uint64_t> views;
+  std::vector<Quaternion> cameras;
+  std::vector<double> probabilities;
+
+  std::size_t size() const { return views.size(); }
+  /// The D probabilities of row i.
+  std::span<const double> probabilities_of(std::size_t i) const {
+    return std::span<const double>(probabilities).subspan(i * direction_count, direction_count);
+  }
+};
+
+/// Largest accepted |sum_d p_d - 1| of a row, and | |v| - 1 | of a direction.
+inline constexpr double kSequenceProbabilitySumTolerance = 1e-6;
+inline constexpr double kDirectionNormTolerance = 1e-6;
+
+/// Parse CSV text; `source` names it in the messages (a file name, or a label for strings).
+RotationSequence parse_rotation_sequence_csv(std::string_view text, std::string_view source = "<string>");
+ViewSequence parse_view_sequence_csv(std::string_view text, std::string_view source = "<string>");
+std::vector<Eigen::Vector3d> parse_directions_csv(std::string_view text, std::string_view source = "<string>");
+
+/// read_text_file + parse with the path as the source.
+RotationSequence read_rotation_sequence_csv(const std::filesystem::path& path);
+ViewSequence read_view_sequence_csv(const std::filesystem::path& path);
+std::vector<Eigen::Vector3d> read_directions_csv(const std::filesystem::path& path);
+
+/// Header, then one line per row, numbers with 17 significant digits (exact round trip). The data are
+/// checked against the readers' rules first (sizes, increasing views, unit quaternions, probabilities,
+/// unit directions): std::invalid_argument naming the row otherwise, so that no file is written that
+/// the readers would reject.
+std::string format_rotation_sequence_csv(const RotationSequence& sequence);
+std::string format_view_sequence_csv(const ViewSequence& sequence);
+std::string format_directions_csv(std::span<const Eigen::Vector3d> directions);
+void write_rotation_sequence_csv(std::ostream& out, const RotationSequence& sequence);
+void write_view_sequence_csv(std::ostream& out, const ViewSequence& sequence);
+void write_directions_csv(std::ostream& out, std::span<const Eigen::Vector3d> directions);
+void write_rotation_sequence_csv(const std::filesystem::path& path, const RotationSequence& sequence);
+void write_view_sequence_csv(const std::filesystem::path& path, const ViewSequence& sequence);
+void write_directions_csv(const std::filesystem::path& path, std::span<const Eigen::Vector3d> directions);
+
+}  // namespace bmm::io

@@ -1,0 +1,417 @@
+#include "bmm/io/sequence.hpp"
+
+#include "bmm/io/text.hpp"
+#include "format_number.hpp"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <ostream>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace bmm::io {
+namespace {
+
+constexpr std::array<std::string_view, 5> kRotationColumns = {"view", "w", "x", "y", "z"};
+constexpr std::array<std::string_view, 5> kViewColumns = {"view", "cam_w", "cam_x", "cam_y", "cam_z"};
+constexpr std::array<std::string_view, 3> kDirectionColumns = {"x", "y", "z"};
+
+std::string format_double(double v) { return detail::format_number(v, 10); }
+
+std::string in_quotes(std::string_view name) {
+  std::string out = "\"";  // appended piecewise: "\"" + std::string trips GCC 12's -Wrestrict false positive
+  out += name;
+  out += '"';
+  return out;
+}
+
+std::string join(std::span<const std::string> names) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (i) out += ',';
+    out += names[i];
+  }
+  return out;
+}
+
+// Column names of the view sequence with D probability columns; the header form for messages.
+std::vector<std::string> view_columns(std::size_t D) {
+  std::vector<std::string> names(kViewColumns.begin(), kViewColumns.end());
+  for (std::size_t d = 0; d < D; ++d) names.push_back("p_" + std::to_string(d));
+  return names;
+}
+
+// --- rules shared by the readers and the writers: "" if fine, else what is wrong -----------------
+
+std::string check_unit_quaternion(const Quaternion& q, std::string_view what) {
+  const double norm = q.norm();
+  if (std::abs(norm - 1) <= kUnitNormTolerance) return {};  // false for NaN
+  return std::string(what) + " has norm " + format_double(norm) +
+         " (expected a unit quaternion, |q| within 1e-6 of 1)";
+}
+
+std::string check_probability_sum(double sum) {
+  if (std::abs(sum - 1) <= kSequenceProbabilitySumTolerance) return {};
+  return "probabilities sum to " + format_double(sum) + " (expected 1 within 1e-6)";
+}
+
+std::string check_direction(const Eigen::Vector3d& d) {
+  const double norm = d.norm();
+  if (std::abs(norm - 1) <= kDirectionNormTolerance) return {};
+  return "direction has norm " + format_double(norm) + " (expected a unit vector, |d| within 1e-6 of 1)";
+}
+
+std::string check_increasing(bool first, std::uint64_t previous, std::uint64_t view) {
+  if (first || view > previous) return {};
+  return std::to_string(view) + " does not follow " + std::to_string(previous) +
+         " (view numbers must increase strictly)";
+}
+
+// --- a strict line-by-line CSV reader --------------------------------------------------------------
+
+class CsvReader {
+ public:
+  CsvReader(std::string_view text, std::string_view source, std::string header_form)
+      : text_(text), source_(source), header_form_(std::move(header_form)) {
+    if (text_.substr(0, 3) == "\xEF\xBB\xBF") text_.remove_prefix(3);  // UTF-8 byte-order mark
+    if (trim(text_).empty()) throw Error(source_ + ": empty file (expected a header line " + header_form_ + ")");
+  }
+
+  std::string at(std::size_t line) const { return source_ + ":" + std::to_string(line) + ": "; }
+  std::string at() const { return at(line_number_); }
+  const std::string& source() const { return source_; }
+  const std::string& header_form() const { return header_form_; }
+  void set_header_form(std::string form) { header_form_ = std::move(form); }
+
+  /// The header's fields (line 1).
+  const std::vector<std::string_view>& header() {
+    const std::string_view line = next_line();
+    line_number_ = 1;
+    if (trim(line).empty()) throw Error(at() + "blank line where the header was expected (" + header_form_ + ")");
+    split(line);
+    return fields_;
+  }
+
+  /// Reads the header and checks that its fields are exactly `names` (in order).
+  void expect_header(std::span<const std::string> names) {
+    header();
+    check_header(names);
+  }
+
+  /// Checks the header already read against `names`.
+  void check_header(std::span<const std::string> names) const {
+    const auto& fields = fields_;
+    for (std::size_t c = 0; c < names.size(); ++c) {
+      if (c >= fields.size())
+        throw Error(at() + "header: missing column " + in_quotes(names[c]) + " (expected " + header_form_ + ")");
+      if (fields[c] != names[c])
+        throw Error(at() + "header: column " + std::to_string(c + 1) + " is '" + std::string(fields[c]) +
+                    "'; expected " + in_quotes(names[c]) + " (header " + header_form_ + ")");
+    }
+    if (fields.size() > names.size())
+      throw Error(at() + "header: unexpected column " + std::to_string(names.size() + 1) + " '" +
+                  std::string(fields[names.size()]) + "' (expected " + header_form_ + ")");
+  }
+
+  /// The next data row with exactly `names.size()` fields, or false at the end. Trailing blank lines
+  /// end the data; a blank line followed by more data is an error.
+  bool next_row(std::span<const std::string> names) {
+    while (pos_ < text_.size()) {
+      const std::string_view line = next_line();
+      ++line_number_;
+      if (trim(line).empty()) {
+        if (first_blank_ == 0) first_blank_ = line_number_;
+        continue;
+      }
+      if (first_blank_ != 0)
+        throw Error(at(first_blank_) + "blank line inside the data (only trailing blank lines are allowed)");
+      split(line);
+      if (fields_.size() < names.size())
+        throw Error(at() + "column " + in_quotes(names[fields_.size()]) + ": missing (expected " +
+                    std::to_string(names.size()) + " fields: " + header_form_ + "; got " +
+                    std::to_string(fields_.size()) + ")");
+      if (fields_.size() > names.size())
+        throw Error(at() + "column " + std::to_string(names.size() + 1) + ": unexpected extra field '" +
+                    std::string(fields_[names.size()]) + "' (expected " + std::to_string(names.size()) +
+                    " fields: " + header_form_ + ")");
+      ++rows_;
+      return true;
+    }
+    return false;
+  }
+
+  std::size_t rows() const { return rows_; }
+  std::string_view field(std::size_t c) const { return fields_[c]; }
+
+  std::uint64_t view(std::string_view name) const {
+    const auto parsed = parse_uint64(fields_[0]);
+    if (!parsed)
+      throw Error(at() + "column " + in_quotes(name) + ": " +
+                  describe_parse_failure(parsed.status, fields_[0], "a non-negative integer"));
+    return parsed.value;
+  }
+
+  double number(std::size_t c, std::string_view name) const {
+    const auto parsed = parse_double(fields_[c]);
+    if (!parsed) throw Error(at() + "column " + in_quotes(name) + ": " + describe_parse_failure(parsed.status, fields_[c]));
+    return parsed.value;
+  }
+
+  void no_rows_check() const {
+    if (rows_ == 0) throw Error(source_ + ": no data rows after the header (" + header_form_ + ")");
+  }
+
+ private:
+  // One line without its '\n' (and a trailing '\r'); advances pos_.
+  std::string_view next_line() {
+    const auto newline = text_.find('\n', pos_);
+    std::string_view line =
+        text_.substr(pos_, newline == std::string_view::npos ? std::string_view::npos : newline - pos_);
+    pos_ = newline == std::string_view::npos ? text_.size() : newline + 1;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    return line;
+  }
+
+  // Splits on ',' and trims each field.
+  void split(std::string_view line) {
+    fields_.clear();
+    for (std::size_t start = 0;;) {
+      const auto comma = line.find(',', start);
+      fields_.push_back(
+          trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
+      if (comma == std::string_view::npos) return;
+      start = comma + 1;
+    }
+  }
+
+  std::string_view text_;
+  std::string source_;
+  std::string header_form_;
+  std::size_t pos_ = 0;
+  std::size_t line_number_ = 0;
+  std::size_t first_blank_ = 0;  // line of the first blank line after the data, 0 if none yet
+  std::size_t rows_ = 0;
+  std::vector<std::string_view> fields_;
+};
+
+// "columns "w","x","y","z"" for messages about a group of columns.
+std::string columns(std::span<const std::string> names, std::size_t first, std::size_t count) {
+  std::string out = "columns ";
+  for (std::size_t c = first; c < first + count; ++c) {
+    if (c > first) out += ',';
+    out += in_quotes(names[c]);
+  }
+  return out;
+}
+
+std::string columns_range(std::string_view first, std::string_view last) {
+  return "columns " + in_quotes(first) + ".." + in_quotes(last);
+}
+
+}  // namespace
+
+// --- readers --------------------------------------------------------------------------------------
+
+RotationSequence parse_rotation_sequence_csv(std::string_view text, std::string_view source) {
+  const std::vector<std::string> names(kRotationColumns.begin(), kRotationColumns.end());
+  CsvReader csv(text, source, join(names));
+  csv.expect_header(names);
+  RotationSequence seq;
+  while (csv.next_row(names)) {
+    const std::uint64_t view = csv.view(names[0]);
+    if (const std::string e = check_increasing(seq.views.empty(), seq.views.empty() ? 0 : seq.views.back(), view);
+        !e.empty())
+      throw Error(csv.at() + "column " + in_quotes(names[0]) + ": " + e);
+    const Quaternion q{csv.number(1, names[1]), csv.number(2, names[2]), csv.number(3, names[3]),
+                       csv.number(4, names[4])};
+    if (const std::string e = check_unit_quaternion(q, "quaternion (w, x, y, z)"); !e.empty())
+      throw Error(csv.at() + columns(names, 1, 4) + ": " + e);
+    seq.views.push_back(view);
+    seq.orientations.push_back(q);
+  }
+  csv.no_rows_check();
+  return seq;
+}
+
+ViewSequence parse_view_sequence_csv(std::string_view text, std::string_view source) {
+  CsvReader csv(text, source, "view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1}");
+  // D from the header: everything after cam_z must be p_0, p_1, ... in order, at least p_0.
+  const std::size_t fields = csv.header().size();
+  const std::size_t D = fields > kViewColumns.size() ? fields - kViewColumns.size() : 0;
+  const std::vector<std::string> names = view_columns(std::max<std::size_t>(D, 1));
+  csv.check_header(names);
+  if (D > 3) csv.set_header_form("view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_" + std::to_string(D - 1));
+  else csv.set_header_form(join(names));
+  ViewSequence seq;
+  seq.direction_count = D;
+  while (csv.next_row(names)) {
+    const std::uint64_t view = csv.view(names[0]);
+    if (const std::string e = check_increasing(seq.views.empty(), seq.views.empty() ? 0 : seq.views.back(), view);
+        !e.empty())
+      throw Error(csv.at() + "column " + in_quotes(names[0]) + ": " + e);
+    const Quaternion cam{csv.number(1, names[1]), csv.number(2, names[2]), csv.number(3, names[3]),
+                         csv.number(4, names[4])};
+    if (const std::string e = check_unit_quaternion(cam, "camera quaternion (cam_w, cam_x, cam_y, cam_z)"); !e.empty())
+      throw Error(csv.at() + columns(names, 1, 4) + ": " + e);
+    double sum = 0;
+    for (std::size_t d = 0; d < D; ++d) {
+      const std::size_t c = kViewColumns.size() + d;
+      const double p = csv.number(c, names[c]);
+      if (p < 0)
+        throw Error(csv.at() + "column " + in_quotes(names[c]) + ": " + format_double(p) +
+                    " is negative (probabilities must be >= 0)");
+      sum += p;
+      seq.probabilities.push_back(p);
+    }
+    if (const std::string e = check_probability_sum(sum); !e.empty())
+      throw Error(csv.at() + columns_range(names[kViewColumns.size()], names.back()) + ": " + e);
+    seq.views.push_back(view);
+    seq.cameras.push_back(cam);
+  }
+  csv.no_rows_check();
+  return seq;
+}
+
+std::vector<Eigen::Vector3d> parse_directions_csv(std::string_view text, std::string_view source) {
+  const std::vector<std::string> names(kDirectionColumns.begin(), kDirectionColumns.end());
+  CsvReader csv(text, source, join(names));
+  csv.expect_header(names);
+  std::vector<Eigen::Vector3d> directions;
+  while (csv.next_row(names)) {
+    Eigen::Vector3d d(csv.number(0, names[0]), csv.number(1, names[1]), csv.number(2, names[2]));
+    if (const std::string e = check_direction(d); !e.empty()) throw Error(csv.at() + columns(names, 0, 3) + ": " + e);
+    // Only what needs it is normalized, so that written unit vectors read back bit for bit.
+    if (std::abs(d.norm() - 1) > 1e-15) d.normalize();
+    directions.push_back(d);
+  }
+  csv.no_rows_check();
+  return directions;
+}
+
+RotationSequence read_rotation_sequence_csv(const std::filesystem::path& path) {
+  return parse_rotation_sequence_csv(read_text_file(path), path.string());
+}
+
+ViewSequence read_view_sequence_csv(const std::filesystem::path& path) {
+  return parse_view_sequence_csv(read_text_file(path), path.string());
+}
+
+std::vector<Eigen::Vector3d> read_directions_csv(const std::filesystem::path& path) {
+  return parse_directions_csv(read_text_file(path), path.string());
+}
+
+// --- writers --------------------------------------------------------------------------------------
+
+namespace {
+
+void append_double(std::string& out, double v) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, v, std::chars_format::general, 17);
+  out.append(buffer, result.ptr);
+}
+
+void append_quaternion(std::string& out, const Quaternion& q) {
+  for (const double v : {q.w, q.x, q.y, q.z}) {
+    out += ',';
+    append_double(out, v);
+  }
+}
+
+[[noreturn]] void fail(std::string_view who, std::size_t row, std::uint64_t view, const std::string& what) {
+  throw std::invalid_argument(std::string(who) + ": row " + std::to_string(row) + " (view " + std::to_string(view) +
+                              "): " + what);
+}
+
+}  // namespace
+
+std::string format_rotation_sequence_csv(const RotationSequence& seq) {
+  constexpr std::string_view who = "format_rotation_sequence_csv";
+  if (seq.orientations.size() != seq.views.size())
+    throw std::invalid_argument(std::string(who) + ": " + std::to_string(seq.orientations.size()) +
+                                " orientations for " + std::to_string(seq.views.size()) +
+                                " views (expected one per view)");
+  if (seq.views.empty()) throw std::invalid_argument(std::string(who) + ": no rows (the reader requires at least one)");
+  std::string out = "view,w,x,y,z\n";
+  for (std::size_t i = 0; i < seq.size(); ++i) {
+    if (std::string e = check_increasing(i == 0, i ? seq.views[i - 1] : 0, seq.views[i]); !e.empty())
+      fail(who, i, seq.views[i], "view " + e);
+    if (std::string e = check_unit_quaternion(seq.orientations[i], "quaternion"); !e.empty())
+      fail(who, i, seq.views[i], e);
+    out += std::to_string(seq.views[i]);
+    append_quaternion(out, seq.orientations[i]);
+    out += '\n';
+  }
+  return out;
+}
+
+std::string format_view_sequence_csv(const ViewSequence& seq) {
+  constexpr std::string_view who = "format_view_sequence_csv";
+  const std::size_t D = seq.direction_count, n = seq.views.size();
+  if (D == 0) throw std::invalid_argument(std::string(who) + ": direction_count is 0 (expected D >= 1)");
+  if (seq.cameras.size() != n || seq.probabilities.size() != n * D)
+    throw std::invalid_argument(std::string(who) + ": " + std::to_string(seq.cameras.size()) + " cameras and " +
+                                std::to_string(seq.probabilities.size()) + " probabilities for " + std::to_string(n) +
+                                " views and D = " + std::to_string(D) + " (expected " + std::to_string(n) + " and " +
+                                std::to_string(n * D) + ")");
+  if (n == 0) throw std::invalid_argument(std::string(who) + ": no rows (the reader requires at least one)");
+  std::string out = join(view_columns(D));
+  out += '\n';
+  for (std::size_t i = 0; i < n; ++i) {
+    if (std::string e = check_increasing(i == 0, i ? seq.views[i - 1] : 0, seq.views[i]); !e.empty())
+      fail(who, i, seq.views[i], "view " + e);
+    if (std::string e = check_unit_quaternion(seq.cameras[i], "camera quaternion"); !e.empty())
+      fail(who, i, seq.views[i], e);
+    out += std::to_string(seq.views[i]);
+    append_quaternion(out, seq.cameras[i]);
+    double sum = 0;
+    for (std::size_t d = 0; d < D; ++d) {
+      const double p = seq.probabilities[i * D + d];
+      if (!(std::isfinite(p) && p >= 0))
+        fail(who, i, seq.views[i], "p_" + std::to_string(d) + " = " + format_double(p) + " (expected finite and >= 0)");
+      sum += p;
+      out += ',';
+      append_double(out, p);
+    }
+    if (std::string e = check_probability_sum(sum); !e.empty()) fail(who, i, seq.views[i], e);
+    out += '\n';
+  }
+  return out;
+}
+
+std::string format_directions_csv(std::span<const Eigen::Vector3d> directions) {
+  constexpr std::string_view who = "format_directions_csv";
+  if (directions.empty()) throw std::invalid_argument(std::string(who) + ": no directions (the reader requires at least one)");
+  std::string out = "x,y,z\n";
+  for (std::size_t i = 0; i < directions.size(); ++i) {
+    if (std::string e = check_direction(directions[i]); !e.empty())
+      throw std::invalid_argument(std::string(who) + ": direction " + std::to_string(i) + ": " + e);
+    for (int k = 0; k < 3; ++k) {
+      if (k) out += ',';
+      append_double(out, directions[i][k]);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+void write_rotation_sequence_csv(std::ostream& out, const RotationSequence& sequence) {
+  out << format_rotation_sequence_csv(sequence);
+}
+void write_view_sequence_csv(std::ostream& out, const ViewSequence& sequence) { out << format_view_sequence_csv(sequence); }
+void write_directions_csv(std::ostream& out, std::span<const Eigen::Vector3d> directions) {
+  out << format_directions_csv(directions);
+}
+void write_rotation_sequence_csv(const std::filesystem::path& path, const RotationSequence& sequence) {
+  write_text_file(path, format_rotation_sequence_csv(sequence));
+}
+void write_view_sequence_csv(const std::filesystem::path& path, const ViewSequence& sequence) {
+  write_text_file(path, format_view_sequence_csv(sequence));
+}
+void write_directions_csv(const std::filesystem::path& path, std::span<const Eigen::Vector3d> directions) {
+  write_text_file(path, format_directions_csv(directions));
+}
+
+}  // namespace bmm::io

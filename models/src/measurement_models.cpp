@@ -1,0 +1,300 @@
+#include "bmm/models/measurement_models.hpp"
+
+#include "bmm/kernels/normalizer.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <string_view>
+#include <utility>
+
+namespace bmm {
+namespace {
+
+// Numbers in messages in their shortest round-trip form: exact, and as the user typed them (0.1, not
+// 0.10000000000000001).
+std::string format_number(double v) {
+  char buffer[32];
+  return std::string(buffer, std::to_chars(buffer, buffer + sizeof buffer, v).ptr);
+}
+
+// Two symmetry elements are one rotation when they are this close (degrees). Typed six-decimal
+// quaternions are ~1e-4 degrees off; distinct elements of any practical group are far apart.
+constexpr double kSameRotationDeg = 1e-3;
+
+std::string format_quaternion(const Quaternion& q) {
+  std::string out = "(";  // appended piecewise: "(" + std::string trips GCC 12's -Wrestrict false positive
+  out += format_number(q.w) + ", " + format_number(q.x) + ", " + format_number(q.y) + ", " + format_number(q.z);
+  out += ")";
+  return out;
+}
+
+// "" or what is wrong with a concentration that must be in [kMinConcentration, 0).
+std::string check_concentration(double kappa, std::string_view name) {
+  const std::string n(name);
+  if (!std::isfinite(kappa)) return n + " is " + format_number(kappa) + "; expected a finite number < 0";
+  if (!(kappa < 0)) return n + " = " + format_number(kappa) + " must be < 0 (0 would be the uniform distribution)";
+  if (kappa < kMinConcentration)
+    return n + " = " + format_number(kappa) + " is below the supported range (>= " +
+           format_number(kMinConcentration) + ")";
+  return {};
+}
+
+// "" or what is wrong with weights that must be finite, >= 0 and sum to 1.
+std::string check_weights(std::span<const double> alpha, std::string_view name) {
+  double sum = 0;
+  for (std::size_t i = 0; i < alpha.size(); ++i) {
+    if (!(std::isfinite(alpha[i]) && alpha[i] >= 0))
+      return std::string(name) + "[" + std::to_string(i) + "] = " + format_number(alpha[i]) +
+             " must be finite and >= 0";
+    sum += alpha[i];
+  }
+  if (!(std::abs(sum - 1) <= kProbabilitySumTolerance))
+    return std::string(name) + " sums to " + format_number(sum) + "; expected 1 (within " +
+           format_number(kProbabilitySumTolerance) + ")";
+  return {};
+}
+
+std::vector<double> normalized(std::span<const double> alpha) {
+  double sum = 0;
+  for (const double a : alpha) sum += a;
+  std::vector<double> out(alpha.begin(), alpha.end());
+  for (double& a : out) a /= sum;
+  return out;
+}
+
+// The essential per-measurement check: a non-unit quaternion would give a non-orthonormal basis.
+Quaternion checked_unit(const Quaternion& q, std::string_view who, std::string_view what) {
+  if (!is_unit(q))
+    throw std::invalid_argument(std::string(who) + ": " + std::string(what) + " " + format_quaternion(q) +
+                                " has norm " + format_number(q.norm()) + "; expected a unit quaternion (within " +
+                                format_number(kUnitNormTolerance) + ")");
+  return q.normalized();
+}
+
+bool is_uniform(const Bingham& b) { return b.kappa().isZero(0.0); }
+
+// Basis columns v_i -> v_i* o t (eq. 10 -> 11): conjugation and right multiplication by a unit
+// quaternion are orthogonal maps of R^4, so the new basis is orthonormal again.
+Bingham left_inverted(const Bingham& b, const Quaternion& t) {
+  Eigen::Matrix4d V;
+  for (int i = 0; i < 4; ++i) V.col(i) = (Quaternion::from_wxyz(b.basis().col(i)).conjugate() * t).wxyz();
+  return Bingham(b.kappa(), V);
+}
+
+Quaternion pure(const Eigen::Vector3d& v) { return {0, v.x(), v.y(), v.z()}; }
+
+// A unit vector perpendicular to the unit vector d: d x e normalized, e the coordinate axis least
+// aligned with d (so |d x e| >= sqrt(2/3)).
+Eigen::Vector3d perpendicular(const Eigen::Vector3d& d) {
+  Eigen::Index axis = 0;
+  d.cwiseAbs().minCoeff(&axis);
+  return d.cross(Eigen::Vector3d::Unit(axis)).normalized();
+}
+
+}  // namespace
+
+BinghamMixture left_noise_likelihood(const BinghamMixture& noise, const Quaternion& z) {
+  const Quaternion t = checked_unit(z, "left_noise_likelihood", "measurement z");
+  std::vector<Bingham> components;
+  components.reserve(noise.size());
+  for (const Bingham& b : noise.components()) components.push_back(is_uniform(b) ? b : left_inverted(b, t));
+  return BinghamMixture::from_unnormalized(std::vector<double>(noise.weights().begin(), noise.weights().end()),
+                                           std::move(components));
+}
+
+Bingham gaussian_noise(double kappa) {
+  if (const std::string e = check_concentration(kappa, "kappa"); !e.empty())
+    throw std::invalid_argument("gaussian_noise: " + e);
+  Eigen::Matrix4d V = Eigen::Matrix4d::Zero();
+  V(1, 0) = V(2, 1) = V(3, 2) = 1;  // v1, v2, v3 = the vector parts e_x, e_y, e_z (eq. 15)
+  V(0, 3) = 1;                      // v4 = (1, 0, 0, 0): mode at the identity
+  return Bingham(Eigen::Vector3d::Constant(kappa), V);
+}
+
+// --- p_G ---------------------------------------------------------------------------------------------
+
+std::string GaussianModelOptions::validate() const {
+  if (std::string e = check_concentration(kappa, "kappa"); !e.empty()) return "GaussianModelOptions: " + e;
+  if (std::string e = check_weights(alpha, "alpha"); !e.empty())
+    return "GaussianModelOptions: " + e + " (alpha = (noise weight, outlier weight))";
+  return {};
+}
+
+GaussianMeasurementModel::GaussianMeasurementModel(const GaussianModelOptions& options) : options_(options) {
+  if (const std::string e = options.validate(); !e.empty()) throw std::invalid_argument(e);
+  const std::vector<double> a = normalized(options.alpha);
+  options_.alpha = {a[0], a[1]};
+  noise_ = BinghamMixture::from_unnormalized(a, {gaussian_noise(options.kappa), Bingham::uniform()});
+}
+
+BinghamMixture GaussianMeasurementModel::measurement_mixture(const Quaternion& z) const {
+  const Quaternion t = checked_unit(z, "GaussianMeasurementModel", "measurement z");
+  return BinghamMixture::from_unnormalized({options_.alpha[0], options_.alpha[1]},
+                                           {left_inverted(noise_.component(0), t), noise_.component(1)});
+}
+
+// --- p_S ---------------------------------------------------------------------------------------------
+
+std::vector<Quaternion> rotation_group(const Eigen::Vector3d& axis, int folds) {
+  if (folds < 1) throw std::invalid_argument("rotation_group: folds = " + std::to_string(folds) + " must be >= 1");
+  if (!axis.allFinite() || !(axis.norm() > 0))
+    throw std::invalid_argument("rotation_group: the axis (" + format_number(axis.x()) + ", " + format_number(axis.y()) +
+                                ", " + format_number(axis.z()) + ") must be finite and non-zero");
+  const Eigen::Vector3d a = axis.normalized();
+  const auto element = [&](int k) {  // rotation by 2 pi k / n, k in (-n/2, n/2]
+    if (2 * k == folds) return Quaternion{0, a.x(), a.y(), a.z()};  // exactly 180 degrees
+    const double half = std::numbers::pi * k / folds;
+    const double s = std::sin(half);
+    return Quaternion{std::cos(half), s * a.x(), s * a.y(), s * a.z()};
+  };
+  std::vector<Quaternion> group{Quaternion{}};
+  for (int k = 1; 2 * k <= folds; ++k) {
+    group.push_back(element(k));
+    if (2 * k != folds) group.push_back(element(-k));
+  }
+  return group;
+}
+
+std::string SymmetricModelOptions::validate() const {
+  const std::string who = "SymmetricModelOptions: ";
+  if (std::string e = check_concentration(kappa, "kappa"); !e.empty()) return who + e;
+  if (symmetry_group.empty()) return who + "symmetry_group is empty (expected at least the identity)";
+  std::vector<Quaternion> g;
+  for (std::size_t i = 0; i < symmetry_group.size(); ++i) {
+    if (!is_unit(symmetry_group[i]))
+      return who + "symmetry_group[" + std::to_string(i) + "] = " + format_quaternion(symmetry_group[i]) +
+             " has norm " + format_number(symmetry_group[i].norm()) + "; expected a unit quaternion (within " +
+             format_number(kUnitNormTolerance) + ")";
+    g.push_back(symmetry_group[i].normalized());
+  }
+  const auto find = [&](const Quaternion& q) {
+    for (std::size_t k = 0; k < g.size(); ++k)
+      if (angular_distance_deg(q, g[k]) < kSameRotationDeg) return k;
+    return g.size();
+  };
+  for (std::size_t i = 0; i < g.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (angular_distance_deg(g[i], g[j]) < kSameRotationDeg)
+        return who + "symmetry_group[" + std::to_string(j) + "] and [" + std::to_string(i) +
+               "] are the same rotation (q and -q are one rotation)";
+  // A finite set of rotations closed under the product is a group (it contains the identity).
+  for (std::size_t i = 0; i < g.size(); ++i)
+    for (std::size_t j = 0; j < g.size(); ++j)
+      if (const Quaternion p = g[i] * g[j]; find(p) == g.size())
+        return who + "symmetry_group is not a group: [" + std::to_string(i) + "] o [" + std::to_string(j) +
+               "] = " + format_quaternion(p) + " is not one of its rotations (expected a group closed under the "
+               "product, e.g. rotation_group(axis, n))";
+  if (alpha.size() != g.size() + 1)
+    return who + "alpha has " + std::to_string(alpha.size()) + " weights; expected " + std::to_string(g.size() + 1) +
+           " (one per symmetry group element, then the uniform component's)";
+  if (std::string e = check_weights(alpha, "alpha"); !e.empty()) return who + e;
+  return {};
+}
+
+namespace {
+const SymmetricModelOptions& validated(const SymmetricModelOptions& options) {
+  if (const std::string e = options.validate(); !e.empty()) throw std::invalid_argument(e);
+  return options;
+}
+}  // namespace
+
+SymmetricMeasurementModel::SymmetricMeasurementModel(const SymmetricModelOptions& options)
+    : options_(validated(options)), noise_(gaussian_noise(options.kappa)) {
+  for (Quaternion& s : options_.symmetry_group) s = s.normalized();
+  options_.alpha = normalized(options.alpha);
+  inverse_group_.reserve(options_.symmetry_group.size());
+  for (const Quaternion& s : options_.symmetry_group) inverse_group_.push_back(s.conjugate());
+}
+
+BinghamMixture SymmetricMeasurementModel::measurement_mixture(const Quaternion& z) const {
+  const Quaternion t = checked_unit(z, "SymmetricMeasurementModel", "measurement z");
+  std::vector<Bingham> components;
+  components.reserve(component_count());
+  // z = w o q o s  <=>  w = (z o s*) o q*: component j is the left inversion for z o s_j*.
+  for (const Quaternion& s_inv : inverse_group_) components.push_back(left_inverted(noise_, t * s_inv));
+  components.push_back(uniform_);
+  return BinghamMixture::from_unnormalized(options_.alpha, std::move(components));
+}
+
+// --- view classification -----------------------------------------------------------------------------
+
+Quaternion shortest_arc(const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
+  const double dot = from.dot(to);
+  if (dot >= 0) {
+    // (1 + cos t, sin t n) normalized = (cos t/2, sin t/2 n); 1 + dot >= 1: no cancellation.
+    const Eigen::Vector3d axis = from.cross(to);
+    return Quaternion{1 + dot, axis.x(), axis.y(), axis.z()}.normalized();
+  }
+  // Near antiparallel 1 + dot cancels and from x to loses its direction. Instead: flip `from` to
+  // -from by 180 degrees about a perpendicular axis, then take the well-conditioned arc -from -> to.
+  // p maps from to to; so does every point of the circle cos t p + sin t p o (0, from), and the
+  // shortest arc is the one with the largest w, at (cos t, sin t) ~ (p.w, p'.w).
+  const Quaternion p = shortest_arc(-from, to) * pure(perpendicular(from));
+  const Quaternion p2 = p * pure(from);
+  const double r = std::hypot(p.w, p2.w);
+  // (Anti)parallel within rounding: every point of the circle is a 180-degree turn (to ~1e-14 rad) and
+  // (p.w, p'.w) is noise; keep p, the turn about the perpendicular axis.
+  if (!(r > 1e-14)) return p.w < 0 ? -p : p;
+  const double a = p.w / r, b = p2.w / r;  // w of the result: r > 0
+  return Quaternion{a * p.w + b * p2.w, a * p.x + b * p2.x, a * p.y + b * p2.y, a * p.z + b * p2.z}.normalized();
+}
+
+Eigen::Vector3d direction_to_camera(const Quaternion& camera) { return -camera.rotate(Eigen::Vector3d::UnitZ()); }
+
+std::string ViewModelOptions::validate() const {
+  const std::string who = "ViewModelOptions: ";
+  if (std::string e = check_concentration(view_kappa, "view_kappa"); !e.empty()) return who + e;
+  if (directions.empty()) return who + "no training directions (expected at least one unit 3-vector)";
+  for (std::size_t i = 0; i < directions.size(); ++i) {
+    const Eigen::Vector3d& d = directions[i];
+    if (!(d.allFinite() && std::abs(d.norm() - 1) <= kUnitNormTolerance))
+      return who + "direction " + std::to_string(i) + " = (" + format_number(d.x()) + ", " + format_number(d.y()) +
+             ", " + format_number(d.z()) + ") has norm " + format_number(d.norm()) +
+             "; expected a unit vector (within " + format_number(kUnitNormTolerance) + ")";
+  }
+  return {};
+}
+
+ViewClassificationModel::ViewClassificationModel(const ViewModelOptions& options) : options_(options) {
+  if (const std::string e = options.validate(); !e.empty()) throw std::invalid_argument(e);
+  for (Eigen::Vector3d& d : options_.directions) {
+    d.normalize();
+    e1_.push_back(perpendicular(d));
+    e2_.push_back(d.cross(e1_.back()));  // (e1, e2, d) right-handed: e1 x e2 = d
+  }
+}
+
+Bingham ViewClassificationModel::view_component(const Quaternion& camera, std::size_t index) const {
+  const Eigen::Vector3d& d = options_.directions[index];
+  const Quaternion q0 = shortest_arc(d, direction_to_camera(camera));
+  // Left multiplication by q0 is orthogonal, so q0 o {(0,e1), (0,e2), (0,d), 1} is orthonormal.
+  Eigen::Matrix4d V;
+  V.col(0) = (q0 * pure(e1_[index])).wxyz();
+  V.col(1) = (q0 * pure(e2_[index])).wxyz();
+  V.col(2) = (q0 * pure(d)).wxyz();  // k3 = 0: free rotation about d (= about c in the world)
+  V.col(3) = q0.wxyz();
+  return Bingham(Eigen::Vector3d(options_.view_kappa, options_.view_kappa, 0), V);
+}
+
+BinghamMixture ViewClassificationModel::measurement_mixture(const Quaternion& camera,
+                                                            std::span<const double> probabilities) const {
+  const Quaternion cam = checked_unit(camera, "ViewClassificationModel", "camera orientation");
+  if (probabilities.size() != direction_count())
+    throw std::invalid_argument("ViewClassificationModel: " + std::to_string(probabilities.size()) +
+                                " class probabilities for " + std::to_string(direction_count()) +
+                                " training directions (expected one per direction)");
+  if (const std::string e = check_weights(probabilities, "probabilities"); !e.empty())
+    throw std::invalid_argument("ViewClassificationModel: " + e);
+  std::vector<double> weights;
+  std::vector<Bingham> components;
+  for (std::size_t i = 0; i < probabilities.size(); ++i) {
+    if (probabilities[i] == 0) continue;
+    weights.push_back(probabilities[i]);
+    components.push_back(view_component(cam, i));
+  }
+  return BinghamMixture::from_unnormalized(std::move(weights), std::move(components));
+}
+
+}  // namespace bmm
