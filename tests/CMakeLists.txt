@@ -8,12 +8,12 @@ target_link_libraries(bmm_test_main PUBLIC doctest::doctest)
 file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(source ${test_sources})
   get_filename_component(name ${source} NAME_WE)
-  # test_cli runs the bmm executable: it needs the tool (BMM_BUILD_TOOLS) and must be built after it.
-  if(name STREQUAL "test_cli" AND NOT TARGET bmm_cli)
+  # test_cli* run the bmm executable: it needs the tool (BMM_BUILD_TOOLS) and must be built after it.
+  if(name MATCHES "^test_cli" AND NOT TARGET bmm_cli)
     continue()
   endif()
   add_executable(${name} ${source})
-  if(name STREQUAL "test_cli")
+  if(name MATCHES "^test_cli")
     add_dependencies(${name} bmm_cli)
   endif()
   target_link_libraries(${name} PRIVATE bmm::bmm bmm_test_main doctest::doctest

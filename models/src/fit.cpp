@@ -48,26 +48,30 @@ Eigen::Vector3d fit_concentrations(const Eigen::Vector3d& m, const FitOptions& o
     for (int i = 0; i < 3; ++i) k[i] = std::clamp(k[i], lo, 0.0);
     return k;
   };
-  auto phi = [&](const Eigen::Vector3d& k) { return log_normalizer(k) - k.dot(m); };
 
   // Start from the Gaussian limit m_i ~ -1/(2 k_i), shifted so that m_i = 1/4 starts at k_i = 0.
   Eigen::Vector3d k;
   for (int i = 0; i < 3; ++i) k[i] = m[i] > 0 ? 2.0 - 0.5 / m[i] : lo;
   k = clamp(k);
 
+  // Largest relative moment residual over the free coordinates (the convergence measure).
+  auto residual = [&](const NormalizerDerivatives& d, const std::array<bool, 3>& free) {
+    double r = 0;
+    for (int i = 0; i < 3; ++i)
+      if (free[i]) r = std::max(r, std::abs(d.dlog_F[i] - m[i]) / std::max(m[i], d.dlog_F[i]));
+    return r;
+  };
+
+  NormalizerDerivatives d = log_normalizer_derivatives(k, true);
   for (int it = 0; it < options.max_iterations; ++it) {
-    const NormalizerDerivatives d = log_normalizer_derivatives(k, true);
     const Eigen::Vector3d g = d.dlog_F.head<3>() - m;
     const Eigen::Matrix3d H = d.hess_log_F.topLeftCorner<3, 3>();
 
     // Active set: at a bound with the descent direction -g pointing out of the box.
     std::array<bool, 3> free{};
-    bool converged = true;
-    for (int i = 0; i < 3; ++i) {
-      free[i] = !((k[i] <= lo && g[i] > 0) || (k[i] >= 0 && g[i] < 0));
-      if (free[i] && std::abs(g[i]) > options.tolerance * std::max(m[i], d.dlog_F[i])) converged = false;
-    }
-    if (converged) return k;
+    for (int i = 0; i < 3; ++i) free[i] = !((k[i] <= lo && g[i] > 0) || (k[i] >= 0 && g[i] < 0));
+    const double r0 = residual(d, free);
+    if (r0 <= options.tolerance) return k;
 
     Eigen::Vector3d step = Eigen::Vector3d::Zero();
     {
@@ -80,18 +84,22 @@ Eigen::Vector3d fit_concentrations(const Eigen::Vector3d& m, const FitOptions& o
         if (free[i]) gf[i] = g[i];
       step = -Hf.ldlt().solve(gf);
     }
-    const double phi0 = phi(k);
+    // Backtracking: accept a step that satisfies Armijo on phi, or that shrinks the moment residual.
+    // Near the optimum phi changes by less than its own rounding (log F is accurate to ~1e-14), so
+    // Armijo alone would stall there while Newton still converges quadratically in the residual.
+    const double phi0 = d.log_F - k.dot(m);
     const double slope = g.dot(step);
     double t = 1.0;
-    Eigen::Vector3d next = clamp(k + step);
-    for (int ls = 0; ls < 60; ++ls) {
+    Eigen::Vector3d next = k;
+    NormalizerDerivatives dn;
+    for (int ls = 0; ls < 60; ++ls, t *= 0.5) {
       next = clamp(k + t * step);
-      // Armijo condition, with a rounding allowance: near the optimum phi changes by less than 1 ulp.
-      if (phi(next) <= phi0 + 1e-4 * t * slope + 1e-15 * std::abs(phi0)) break;
-      t *= 0.5;
+      dn = log_normalizer_derivatives(next, true);
+      if (dn.log_F - next.dot(m) <= phi0 + 1e-4 * t * slope || residual(dn, free) < r0) break;
     }
     if ((next - k).cwiseAbs().maxCoeff() <= 1e-15 * (1.0 + k.cwiseAbs().maxCoeff())) return next;
     k = next;
+    d = dn;
   }
   throw std::runtime_error("fit: Newton did not converge in " + std::to_string(options.max_iterations) +
                            " iterations for m = " + format_number(m[0]) + ", " + format_number(m[1]) + ", " + format_number(m[2]));

@@ -41,9 +41,10 @@ BinghamMixture::BinghamMixture(std::vector<double> weights, std::vector<Bingham>
   for (double& w : weights) w /= sum;
   weights_ = std::move(weights);
   components_ = std::move(components);
+  build_coefficients();
 }
 
-BinghamMixture::BinghamMixture(const Bingham& b) : weights_{1.0}, components_{b} {}
+BinghamMixture::BinghamMixture(const Bingham& b) : weights_{1.0}, components_{b} { build_coefficients(); }
 
 BinghamMixture BinghamMixture::from_unnormalized(std::vector<double> weights, std::vector<Bingham> components) {
   check_sizes(weights.size(), components.size());
@@ -53,6 +54,7 @@ BinghamMixture BinghamMixture::from_unnormalized(std::vector<double> weights, st
   BinghamMixture m;
   m.weights_ = std::move(weights);
   m.components_ = std::move(components);
+  m.build_coefficients();
   return m;
 }
 
@@ -71,21 +73,60 @@ BinghamMixture BinghamMixture::from_log_weights(std::span<const double> log_weig
   double sum = 0;
   for (std::size_t i = 0; i < weights.size(); ++i) sum += weights[i] = std::exp(log_weights[i] - top);
   for (double& w : weights) w /= sum;
+  // log alpha_i = l_i - (top + log sum): exact even where alpha_i underflows as a double.
+  const double log_total = top + std::log(sum);
   BinghamMixture m;
+  m.log_weights_.resize(log_weights.size());
+  for (std::size_t i = 0; i < log_weights.size(); ++i) m.log_weights_[i] = log_weights[i] - log_total;
   m.weights_ = std::move(weights);
   m.components_ = std::move(components);
+  m.build_coefficients();
   return m;
+}
+
+void BinghamMixture::build_coefficients() {
+  // log_weights_ is already set by from_log_weights; the other constructors take log(weight).
+  if (log_weights_.size() != weights_.size()) {
+    log_weights_.resize(weights_.size());
+    for (std::size_t i = 0; i < weights_.size(); ++i) log_weights_[i] = std::log(weights_[i]);  // log 0 = -inf
+  }
+  coefficients_float_.clear();
+  coefficients_double_.clear();
+  coefficients_float_.reserve(components_.size());
+  coefficients_double_.reserve(components_.size());
+  for (std::size_t i = 0; i < components_.size(); ++i) {
+    const Eigen::Matrix4d A = components_[i].parameter_matrix();
+    coefficients_float_.add(A, components_[i].log_normalizer(), log_weights_[i]);
+    coefficients_double_.add(A, components_[i].log_normalizer(), log_weights_[i]);
+  }
 }
 
 double BinghamMixture::log_density(const Eigen::Vector4d& x) const {
   if (components_.empty()) throw std::logic_error("BinghamMixture::log_density: the mixture is empty");
-  double top = -std::numeric_limits<double>::infinity();
+  constexpr double minus_inf = -std::numeric_limits<double>::infinity();
+  double top = minus_inf;
   for (std::size_t i = 0; i < size(); ++i)
-    if (weights_[i] > 0) top = std::max(top, std::log(weights_[i]) + components_[i].log_density(x));
+    if (log_weights_[i] > minus_inf) top = std::max(top, log_weights_[i] + components_[i].log_density(x));
   double sum = 0;
   for (std::size_t i = 0; i < size(); ++i)
-    if (weights_[i] > 0) sum += std::exp(std::log(weights_[i]) + components_[i].log_density(x) - top);
+    if (log_weights_[i] > minus_inf) sum += std::exp(log_weights_[i] + components_[i].log_density(x) - top);
   return top + std::log(sum);
+}
+
+void BinghamMixture::log_density(QuaternionSpan<float> q, std::span<float> out) const {
+  if (components_.empty()) throw std::logic_error("BinghamMixture::log_density: the mixture is empty");
+  mixture_log_density<float>(coefficients_float_.view(), q, out);
+}
+
+void BinghamMixture::log_density(QuaternionSpan<double> q, std::span<double> out) const {
+  if (components_.empty()) throw std::logic_error("BinghamMixture::log_density: the mixture is empty");
+  mixture_log_density<double>(coefficients_double_.view(), q, out);
+}
+
+Eigen::Matrix4d BinghamMixture::scatter() const {
+  Eigen::Matrix4d S = Eigen::Matrix4d::Zero();
+  for (std::size_t i = 0; i < size(); ++i) S += weights_[i] * components_[i].scatter();
+  return S;
 }
 
 }  // namespace bmm

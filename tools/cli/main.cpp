@@ -44,13 +44,14 @@ int main(int argc, char** argv) {
       "Bingham JSON: {\"kappa\": [k1, k2, k3], \"V\": [v1, v2, v3, v4]}, v_i = [w, x, y, z] the columns of V, "
       "v4 the mode, k_i <= 0.\n"
       "Samples CSV: header w,x,y,z (optional weight column), one unit quaternion per line.\n"
-      "Exit status: 0 success (and --help, --version), 2 any error (one line on stderr, nothing on stdout).\n"
+      "Exit status: 0 success (and --help, --version), 2 any error (one line on stderr; nothing on stdout, except the complete lines fuse wrote before it).\n"
       "See docs/cli.md.");
   bmm::cli::Commands commands;
   bmm::cli::add_normconst_command(app, commands);
   bmm::cli::add_sample_command(app, commands);
   bmm::cli::add_fit_command(app, commands);
   bmm::cli::add_distribution_commands(app, commands);
+  bmm::cli::add_fuse_command(app, commands);
 
   const std::string command = subcommand_name(argc, argv, commands);
   std::string names;

@@ -16,8 +16,9 @@ struct FitOptions {
   /// Concentrations are clamped here when a scatter eigenvalue is (near) zero: all-identical
   /// samples give a Bingham this peaked instead of an infinite one.
   double min_kappa = -1e5;
-  /// Newton stops when the largest |dlogF/dk_i - m_i| is below this.
-  double tolerance = 1e-13;
+  /// Newton stops when the largest relative moment residual |dlogF/dk_i - m_i| / m_i is below this
+  /// (dlogF itself is accurate to ~1e-12 relative, so smaller values only cost iterations).
+  double tolerance = 1e-11;
   int max_iterations = 100;
 
   /// Empty if valid, otherwise what is wrong.

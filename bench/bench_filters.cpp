@@ -1,0 +1,99 @@
+// One whole filter step, stage by stage: SMC with the 28-component view-classification model (the
+// card's stress case) and M+R (28-component measurement x N_max = 10 prior), on 1 and 2 threads.
+// Per-stage times are reported as counters from the filter's own StepSummary.
+#include "bmm/engine/filters.hpp"
+#include "bmm/models/measurement_models.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+namespace {
+
+// 28 directions spread over the upper half-sphere (a Fibonacci lattice), as the paper's training views.
+std::vector<Eigen::Vector3d> half_sphere_directions(int n) {
+  std::vector<Eigen::Vector3d> d;
+  const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double z = 1 - (i + 0.5) / n;  // (0, 1]
+    const double r = std::sqrt(1 - z * z);
+    d.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
+  }
+  return d;
+}
+
+// A view measurement: camera looking at the object along -c, class probabilities peaked on view 0
+// with some confusion spread over the others.
+bmm::BinghamMixture view_measurement(const bmm::ViewClassificationModel& model, int views, int which) {
+  std::vector<double> p(views, 0.3 / (views - 1));
+  p[which] = 0.7;
+  const double a = 0.3 * which;
+  const bmm::Quaternion camera = bmm::Quaternion(std::cos(a), std::sin(a) * 0.6, std::sin(a) * 0.8, 0).normalized();
+  return model.measurement_mixture(camera, p);
+}
+
+// Per-stage milliseconds, averaged over the benchmark's iterations.
+struct StageTimes {
+  double weighting = 0, resampling = 0, fit = 0, sampling = 0, product = 0, reduction = 0, components = 0;
+  int threads = 0;
+  void add(const bmm::StepSummary& s) {
+    weighting += 1e3 * s.weighting_seconds;
+    resampling += 1e3 * s.resampling_seconds;
+    fit += 1e3 * s.fit_seconds;
+    sampling += 1e3 * s.sampling_seconds;
+    product += 1e3 * s.product_seconds;
+    reduction += 1e3 * s.reduction_seconds;
+    components += double(s.components);
+    threads = s.threads_used;
+  }
+  void report(benchmark::State& state) const {
+    const auto avg = benchmark::Counter::kAvgIterations;
+    state.counters["weighting_ms"] = benchmark::Counter(weighting, avg);
+    state.counters["resampling_ms"] = benchmark::Counter(resampling, avg);
+    state.counters["fit_ms"] = benchmark::Counter(fit, avg);
+    state.counters["sampling_ms"] = benchmark::Counter(sampling, avg);
+    state.counters["product_ms"] = benchmark::Counter(product, avg);
+    state.counters["reduction_ms"] = benchmark::Counter(reduction, avg);
+    state.counters["components"] = benchmark::Counter(components, avg);
+    state.counters["threads"] = threads;
+  }
+};
+
+void BM_smc_step_views28(benchmark::State& state) {
+  bmm::ViewModelOptions vo;
+  vo.directions = half_sphere_directions(28);
+  const bmm::ViewClassificationModel model(vo);
+  bmm::SmcOptions o;
+  o.particles = static_cast<std::size_t>(state.range(0));
+  o.threads = static_cast<int>(state.range(1));
+  bmm::SmcFilter filter(o);
+  int k = 0;
+  StageTimes times;
+  for (auto _ : state) {
+    const bmm::BinghamMixture z = view_measurement(model, 28, k++ % 28);
+    times.add(filter.step(z));
+  }
+  times.report(state);
+}
+BENCHMARK(BM_smc_step_views28)->Args({100000, 1})->Args({100000, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_mr_step_views28_nmax10(benchmark::State& state) {
+  bmm::ViewModelOptions vo;
+  vo.directions = half_sphere_directions(28);
+  const bmm::ViewClassificationModel model(vo);
+  bmm::MultiplyReduceOptions o;
+  o.n_max = 10;
+  o.threads = static_cast<int>(state.range(0));
+  bmm::MultiplyReduceFilter filter(o);
+  // Fill the prior to N_max components first.
+  for (int i = 0; i < 3; ++i) filter.step(view_measurement(model, 28, i));
+  int k = 3;
+  StageTimes times;
+  for (auto _ : state) times.add(filter.step(view_measurement(model, 28, k++ % 28)));
+  times.report(state);
+}
+BENCHMARK(BM_mr_step_views28_nmax10)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace

@@ -1,0 +1,219 @@
+#pragma once
+// Mixture reduction: the pluggable second stage of multiply & reduce (paper II.C.1). The product of a
+// prior with N components and a measurement with M components has N x M (eq. 13); a reducer brings
+// it back to at most n_max components.
+//
+// One interface, MixtureReducer, two implementations:
+//
+// RunnallsReducer — Runnalls' greedy merge, adapted to Binghams (paper eq. 14). Merging components
+//   i and j replaces them by one of weight w_i + w_j whose scatter matrix is the weighted mean
+//       S_ij = (w_i S_i + w_j S_j) / (w_i + w_j),        S = E[x x^T] = V diag(m) V^T,
+//   fitted exactly (B_ij = fit_bingham(S_ij): the moment match; scatter matrices are sign-free, so no
+//   alignment of q and -q is needed). The pair merged next is the one of least cost
+//       B(i, j) = w_i KL(B_i || B_ij) + w_j KL(B_j || B_ij)                               (eq. 14)
+//               = (w_i + w_j) H(B_ij) - w_i H(B_i) - w_j H(B_j),   H = log F - sum_k k_k m_k,
+//   Runnalls' upper bound on KL(mixture before || mixture after) for that merge. Why the second form
+//   holds for any K_ij in the eigenbasis of S_ij (so also when the fit clamps a concentration): with
+//   A the parameter matrix, sum_l w_l tr(A_ij S_l) = (w_i + w_j) tr(A_ij S_ij), hence the weighted KL
+//   sum is (w_i + w_j) [log F(K_ij) - sum_k k_ij,k m_ij,k] - w_i H_i - w_j H_j, m_ij the eigenvalues
+//   of S_ij, and the bracket is H(B_ij) when the fit matches the moments. Only the eigenvalues of
+//   S_ij and the concentration solve are needed for a cost; the eigenvectors only for an actual merge.
+//   Merges repeat until at most n_max components remain. The costs of all pairs are computed once
+//   (TBB-parallel); after a merge only the costs that involve the new component are (n - 2 solves),
+//   and each row of the cost table keeps its cheapest partner, so finding the next pair scans n rows.
+//   The merge costs telescope: their sum is sum_c W_c H(B_c) - sum_l w_l H(B_l) over the final
+//   components c and the input components l, which equals sum_l w_l KL(B_l || B_c(l)) when every B_c
+//   is the moment match of the inputs merged into it, and then bounds KL(input || output) by joint
+//   convexity of the KL divergence.
+//
+// PruningReducer — keep the n_max heaviest components (ties: lower index first), drop the rest and
+//   renormalize. No fit, no cost table: O(n log n). With W the kept weight, the pruned mixture p'
+//   satisfies p >= W p' everywhere, so KL(p' || p) <= -log W (reported as the cost). Preferable when
+//   the dropped mass is negligible — products of well-separated hypotheses, where most of the N x M
+//   pairs carry tiny integrals — or when the reduction must cost microseconds; Runnalls' merge is
+//   preferable when components overlap (merging keeps their mass and spread; pruning loses the mass
+//   and can drop a hypothesis whose weight is spread over many small components).
+//
+// Both: a mixture with at most n_max components is returned unchanged (PruningOptions::min_weight > 0
+// is the one exception, see there); components of weight exactly 0 (weights() as doubles: also
+// weights that underflowed) are removed first, at no cost (Runnalls: also those below
+// RunnallsOptions::negligible_weight, see there); uniform components (K = 0) and great
+// circles (some k_i = 0) are ordinary components; n_max >= 1. The reducers own their work space: one
+// object reduces many mixtures without reallocating it once it has seen the largest. The result is
+// the same, bit for bit, on any thread count (TBB runs in the caller's task_arena).
+#include "bmm/kernels/normalizer.hpp"
+#include "bmm/models/bingham.hpp"
+#include "bmm/models/fit.hpp"
+#include "bmm/models/mixture.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace bmm {
+
+/// What the last reduce() did.
+struct ReductionSummary {
+  /// The reducer's name ("runnalls" or "pruning"); a static string.
+  const char* reducer = "";
+  std::size_t input_components = 0;
+  std::size_t output_components = 0;
+  /// Pairwise merges (Runnalls).
+  std::size_t merges = 0;
+  /// Components dropped without merging: zero weights (both), negligible weights (Runnalls), the
+  /// lightest (pruning).
+  std::size_t removed = 0;
+  /// Their total weight, as a share of the input (before renormalization).
+  double removed_weight = 0;
+  /// Pair costs evaluated (Runnalls: each one eigenvalue problem and one concentration solve).
+  std::size_t cost_evaluations = 0;
+  /// Runnalls: the sum of the merge costs, a bound on KL(input || output) (see the top of the
+  /// file). Pruning: -log(kept weight), a bound on KL(output || input). 0 if nothing was done.
+  double total_cost = 0;
+  /// Runnalls: the cost of the last merge (the largest bound of eq. 14 paid in one step, usually);
+  /// pruning: as total_cost.
+  double final_cost = 0;
+};
+
+/// The interface every reducer implements; the M+R filter holds one by pointer, so reducers swap
+/// without touching anything else.
+class MixtureReducer {
+ public:
+  /// assignment()[l] for an input component that was removed rather than merged.
+  static constexpr std::uint32_t kRemoved = std::numeric_limits<std::uint32_t>::max();
+
+  virtual ~MixtureReducer() = default;
+
+  /// At most n_max components approximating `mixture`; weights sum to 1. Throws
+  /// std::invalid_argument for an empty mixture, n_max = 0, or more than 2^32 - 2 components.
+  BinghamMixture reduce(const BinghamMixture& mixture, std::size_t n_max);
+
+  /// What the last reduce() did (all zero before the first).
+  const ReductionSummary& summary() const { return summary_; }
+  /// For each input component of the last reduce(), the index of the output component it went into
+  /// (kept or merged), or kRemoved.
+  std::span<const std::uint32_t> assignment() const { return assignment_; }
+  /// "runnalls" or "pruning".
+  virtual const char* name() const = 0;
+
+ protected:
+  /// The reduction proper: `mixture` is non-empty, n_max >= 1, `assignment` has one entry per
+  /// input component, `summary` has its counts zero and reducer/input_components set.
+  virtual BinghamMixture reduce_components(const BinghamMixture& mixture, std::size_t n_max,
+                                           ReductionSummary& summary,
+                                           std::span<std::uint32_t> assignment) = 0;
+
+ private:
+  ReductionSummary summary_;
+  std::vector<std::uint32_t> assignment_;
+};
+
+// --- Runnalls ----------------------------------------------------------------------------------
+
+/// The moment-matched merge of two weighted components: fit_bingham((w_i S_i + w_j S_j) / (w_i + w_j)).
+/// Weights finite, >= 0, positive sum (std::invalid_argument otherwise).
+Bingham merge_components(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j,
+                         const FitOptions& fit = {});
+
+/// Runnalls' merge cost (eq. 14) of that merge, in closed form:
+///   (w_i + w_j) [log F(K_ij) - sum_k k_ij,k m_ij,k] - w_i H(B_i) - w_j H(B_j)
+/// = w_i KL(B_i || B_ij) + w_j KL(B_j || B_ij),  B_ij = merge_components(w_i, b_i, w_j, b_j, fit).
+/// Rounding can make an exact zero come out as -1e-16 or so; it is clamped at 0. Same validation.
+double merge_cost(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j,
+                  const FitOptions& fit = {});
+
+struct RunnallsOptions {
+  /// Components lighter than this share of the heaviest are removed before merging, lightest first,
+  /// as long as more than n_max components remain (never below n_max). Why: a pair cost is computed
+  /// to ~1e-16 of the heavier partner's weight (rounding in log F), so the full greedy orders the
+  /// merges of such components by rounding noise, and in a product of mixtures they are most of the
+  /// pairs (eq. 13 weights span hundreds of decades: of the 280 products of two random 28- and
+  /// 10-component mixtures, 24 lie within 1e-15 of the heaviest). The full greedy merges them first
+  /// at a cost of ~w_l KL; removing them instead changes the result by their total weight delta
+  /// (KL(output || input) of the removal <= -log(1 - delta), reported in removed_weight). 0 = the
+  /// full greedy over every component of positive weight. In [0, 1).
+  double negligible_weight = 1e-15;
+  /// The moment-match fit. min_kappa defaults to the normalizer's limit (-1e12) rather than
+  /// FitOptions' -1e5, so that merging peaked components (|k| > 1e5, allowed by Bingham) does not
+  /// flatten them.
+  FitOptions fit{.min_kappa = kMinConcentration};
+  /// Pair costs per TBB task (each costs ~5 us). >= 1.
+  std::size_t grain_size = 4;
+
+  /// Empty if valid, otherwise what is wrong.
+  std::string validate() const;
+  bool IsValid() const { return validate().empty(); }
+};
+
+class RunnallsReducer final : public MixtureReducer {
+ public:
+  /// Validates `options` (std::invalid_argument with the reason).
+  explicit RunnallsReducer(const RunnallsOptions& options = {});
+  ~RunnallsReducer() override;
+  RunnallsReducer(RunnallsReducer&&) noexcept;
+  RunnallsReducer& operator=(RunnallsReducer&&) noexcept;
+
+  const char* name() const override { return "runnalls"; }
+  const RunnallsOptions& options() const { return options_; }
+
+ private:
+  BinghamMixture reduce_components(const BinghamMixture& mixture, std::size_t n_max,
+                                   ReductionSummary& summary,
+                                   std::span<std::uint32_t> assignment) override;
+  struct Workspace;
+  RunnallsOptions options_;
+  std::unique_ptr<Workspace> work_;
+};
+
+// --- Pruning -----------------------------------------------------------------------------------
+
+struct PruningOptions {
+  /// Also drop components whose weight is below this share of the total, even when the mixture
+  /// already fits in n_max (the heaviest component is always kept). The default 0 drops only what
+  /// the size bound requires, so a mixture of at most n_max components comes back unchanged.
+  /// In [0, 1).
+  double min_weight = 0;
+
+  /// Empty if valid, otherwise what is wrong.
+  std::string validate() const;
+  bool IsValid() const { return validate().empty(); }
+};
+
+class PruningReducer final : public MixtureReducer {
+ public:
+  /// Validates `options` (std::invalid_argument with the reason).
+  explicit PruningReducer(const PruningOptions& options = {});
+
+  const char* name() const override { return "pruning"; }
+  const PruningOptions& options() const { return options_; }
+
+ private:
+  BinghamMixture reduce_components(const BinghamMixture& mixture, std::size_t n_max,
+                                   ReductionSummary& summary,
+                                   std::span<std::uint32_t> assignment) override;
+  PruningOptions options_;
+  std::vector<std::uint32_t> order_;  // reused: component indices by decreasing weight
+};
+
+// --- Choosing one by value -----------------------------------------------------------------------
+
+enum class ReductionMethod { runnalls, pruning };
+
+struct ReductionOptions {
+  ReductionMethod method = ReductionMethod::runnalls;
+  RunnallsOptions runnalls{};
+  PruningOptions pruning{};
+
+  /// Empty if valid (the chosen method's options), otherwise what is wrong.
+  std::string validate() const;
+  bool IsValid() const { return validate().empty(); }
+};
+
+/// The reducer `options.method` names, with its options (validated: std::invalid_argument).
+std::unique_ptr<MixtureReducer> make_reducer(const ReductionOptions& options = {});
+
+}  // namespace bmm

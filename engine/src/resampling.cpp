@@ -1,0 +1,530 @@
+#include "bmm/engine/resampling.hpp"
+
+#include "bmm/kernels/random.hpp"
+#include "format_number.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <xsimd/xsimd.hpp>
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace bmm {
+namespace {
+
+using detail::format_number;
+using Batch = xsimd::batch<double>;
+constexpr std::size_t kLanes = Batch::size;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr std::size_t kMaxIndex = std::numeric_limits<std::uint32_t>::max();
+
+std::size_t block_count(std::size_t n, std::size_t block) { return (n + block - 1) / block; }
+
+/// Runs body(b, begin, end) for the fixed blocks [b B, min(n, (b + 1) B)), TBB-parallel. Each block
+/// is one unit of work whatever the partition, so results never depend on the thread count.
+template <class Body>
+void for_each_block(std::size_t n, std::size_t block, Body&& body) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, block_count(n, block), 1),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t b = r.begin(); b != r.end(); ++b)
+                        body(b, b * block, std::min(n, (b + 1) * block));
+                    });
+}
+
+/// In-place inclusive prefix sums of x[0..n) of nonnegative terms; returns the total (= x[n - 1]).
+/// The sums are sequential (x_0 + x_1 + ... in order), so they never decrease and a zero term
+/// repeats the previous sum exactly (a zero weight gets an empty interval, not an ulp). A single
+/// chain would wait one addition latency per term; four quarters of the range run as four
+/// independent chains, then quarters 2-4 are shifted by the sums before them. The shifted first
+/// value of a quarter is local + offset and the offset is the previous quarter's last local + its
+/// offset: the same rounded sum as a single chain's boundary, so the result stays nondecreasing.
+inline double prefix_sums(double* x, std::size_t n) {
+  const std::size_t q = n / 4;
+  double* p0 = x;
+  double* p1 = x + q;
+  double* p2 = x + 2 * q;
+  double* p3 = x + 3 * q;
+  double c0 = 0, c1 = 0, c2 = 0, c3 = 0;
+  for (std::size_t t = 0; t < q; ++t) {
+    p0[t] = c0 += p0[t];
+    p1[t] = c1 += p1[t];
+    p2[t] = c2 += p2[t];
+    p3[t] = c3 += p3[t];
+  }
+  for (std::size_t t = 4 * q; t < n; ++t) x[t] = c3 += x[t];  // the rest of the last quarter
+  auto shift = [](double* p, std::size_t len, double offset) {
+    const Batch o(offset);
+    std::size_t t = 0;
+    for (; t + kLanes <= len; t += kLanes) (Batch::load_unaligned(p + t) + o).store_unaligned(p + t);
+    for (; t < len; ++t) p[t] += offset;  // a plain addition either way: the same rounding
+  };
+  double offset = c0;
+  shift(p1, q, offset);
+  offset += c1;
+  shift(p2, q, offset);
+  offset += c2;
+  shift(p3, n - 3 * q, offset);
+  return offset + c3;
+}
+
+/// Loads n < kLanes values padded with `pad`.
+inline Batch load_partial(const double* p, std::size_t n, double pad) {
+  alignas(64) double t[kLanes];
+  for (std::size_t k = 0; k < kLanes; ++k) t[k] = k < n ? p[k] : pad;
+  return Batch::load_aligned(t);
+}
+
+inline void store_partial(Batch v, double* p, std::size_t n) {
+  alignas(64) double t[kLanes];
+  v.store_aligned(t);
+  std::copy(t, t + n, p);
+}
+
+/// a x + b, rounded once where the CPU has FMA: spelled out so that every copy of the expression
+/// rounds alike, whatever the compiler would contract.
+inline Batch affine(Batch a, Batch x, Batch b) {
+#if defined(__FMA__)
+  return xsimd::fma(a, x, b);
+#else
+  return a * x + b;  // no FMA instruction: nothing to contract
+#endif
+}
+
+inline double first_lane(Batch v) {
+  alignas(64) double t[kLanes];
+  v.store_aligned(t);
+  return t[0];
+}
+
+/// o[j] = max(o[0..j]) in place (a running maximum), 16 lanes at a time where AVX-512 is there.
+inline void running_max(std::uint32_t* o, std::size_t n) {
+  std::size_t j = 0;
+  std::uint32_t running = 0;
+#if defined(__AVX512F__)
+  const __m512i zero = _mm512_setzero_si512(), last = _mm512_set1_epi32(15);
+  __m512i carry = zero;
+  for (; j + 16 <= n; j += 16) {
+    __m512i v = _mm512_loadu_si512(o + j);
+    v = _mm512_max_epu32(v, _mm512_alignr_epi32(v, zero, 15));
+    v = _mm512_max_epu32(v, _mm512_alignr_epi32(v, zero, 14));
+    v = _mm512_max_epu32(v, _mm512_alignr_epi32(v, zero, 12));
+    v = _mm512_max_epu32(v, _mm512_alignr_epi32(v, zero, 8));
+    v = _mm512_max_epu32(v, carry);
+    _mm512_storeu_si512(o + j, v);
+    carry = _mm512_permutexvar_epi32(last, v);
+  }
+  if (j > 0) running = o[j - 1];
+#endif
+  for (; j < n; ++j) o[j] = running = std::max(running, o[j]);
+}
+
+/// First i in [lo, hi] with pred(i), given that pred is monotone (false..., true...) and pred(hi).
+template <class Pred>
+std::size_t first_true(std::size_t lo, std::size_t hi, Pred&& pred) {
+  while (lo < hi) {
+    const std::size_t mid = lo + (hi - lo) / 2;
+    if (pred(mid)) hi = mid;
+    else lo = mid + 1;
+  }
+  return lo;
+}
+
+/// Ancestors from the counts N(i) = #{outputs below particle i's upper end}, N monotone with
+/// N(last) = M' = out.size(): output j descends from the i with N(i - 1) <= j < N(i). Per output block
+/// [j0, j1): a0, a1 the ancestors of j0 and j1 - 1 (binary searches); out[N(i)] = i + 1 for
+/// i = a0 .. a1 - 1 in order (those positions lie in (j0, j1 - 1]; a particle without offspring is
+/// overwritten by the next), then a running maximum fills the remaining outputs. No branch depends
+/// on the weights. Count::chunk(i, top, n), where present, gives min(N, top) for kLanes consecutive
+/// particles at once (bit-identical to N(i): the same operations).
+template <class Count>
+void ancestors_from_counts(const Count& N, std::size_t last, std::span<std::uint32_t> out, std::size_t block) {
+  const std::size_t m = out.size();
+  for_each_block(m, block, [&](std::size_t, std::size_t j0, std::size_t j1) {
+    const std::size_t a0 = first_true(0, last, [&](std::size_t i) { return N(i) > j0; });
+    const std::size_t a1 = first_true(a0, last, [&](std::size_t i) { return N(i) > j1 - 1; });
+    std::uint32_t* o = out.data();
+    std::fill(o + j0 + 1, o + j1, 0u);
+    o[j0] = static_cast<std::uint32_t>(a0);
+    const std::size_t top = j1 - 1;  // min(., top) only guards memory: N is monotone by construction
+    std::size_t i = a0;
+    if constexpr (requires(std::uint32_t* n) { N.chunk(i, top, n); }) {
+      alignas(64) std::uint32_t n[kLanes];
+      for (; i + kLanes <= a1; i += kLanes) {
+        N.chunk(i, top, n);
+        for (std::size_t k = 0; k < kLanes; ++k) o[n[k]] = static_cast<std::uint32_t>(i + k + 1);
+      }
+    }
+    for (; i < a1; ++i) o[std::min(N(i), top)] = static_cast<std::uint32_t>(i + 1);
+    running_max(o + j0, j1 - j0);
+  });
+}
+
+/// Systematic: N(i) = #{j in [0, M') : j + U < s_i} = ceil(s_i - U) clamped to [0, M'] with
+/// s_i - U = C_i M' / W - U rounded once (one fused multiply-add where the CPU has it, so that the
+/// scalar and the vector form, whatever the compiler contracts, agree bit for bit), and M' from
+/// `last` on (rounding must not leave the last outputs without an ancestor).
+struct SystematicCount {
+  const double* C;
+  double inv, u, md;
+  std::size_t last, m;
+
+  static Batch position(Batch c, double inv, double u) { return affine(c, Batch(inv), Batch(-u)); }
+  std::size_t operator()(std::size_t i) const {
+    if (i >= last) return m;
+    const Batch c = xsimd::min(xsimd::max(xsimd::ceil(position(Batch(C[i]), inv, u)), Batch(0.0)), Batch(md));
+    return static_cast<std::size_t>(first_lane(c));
+  }
+  void chunk(std::size_t i, std::size_t top, std::uint32_t* n) const {
+    alignas(64) static constexpr double iota[] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+    static_assert(kLanes <= 16);
+    const Batch x = xsimd::ceil(position(Batch::load_unaligned(C + i), inv, u));
+    const Batch c = xsimd::min(xsimd::max(x, Batch(0.0)), Batch(md));
+    const Batch index = Batch(static_cast<double>(i)) + Batch::load_aligned(iota);
+    const Batch v = xsimd::min(xsimd::select(index >= Batch(static_cast<double>(last)), Batch(md), c),
+                               Batch(static_cast<double>(top)));
+#if defined(__AVX512F__)
+    if constexpr (kLanes == 8) {
+      _mm256_store_si256(reinterpret_cast<__m256i*>(n), _mm512_cvttpd_epu32(v));
+      return;
+    }
+#endif
+    alignas(64) double t[kLanes];
+    v.store_aligned(t);
+    for (std::size_t k = 0; k < kLanes; ++k) n[k] = static_cast<std::uint32_t>(t[k]);
+  }
+};
+
+/// Ancestors of sorted positions t_j against the prefix sums C: the first i with C_i > t_j (at most
+/// `last`), by a merge walk per output block started with a binary search.
+void ancestors_from_positions(const double* C, std::size_t last, const double* t, std::span<std::uint32_t> out,
+                              std::size_t block) {
+  for_each_block(out.size(), block, [&](std::size_t, std::size_t j0, std::size_t j1) {
+    std::size_t a = std::min<std::size_t>(std::upper_bound(C, C + last + 1, t[j0]) - C, last);
+    for (std::size_t j = j0; j < j1; ++j) {
+      while (a < last && C[a] <= t[j]) ++a;
+      out[j] = static_cast<std::uint32_t>(a);
+    }
+  });
+}
+
+}  // namespace
+
+const char* to_string(ResamplingScheme scheme) {
+  switch (scheme) {
+    case ResamplingScheme::systematic: return "systematic";
+    case ResamplingScheme::multinomial: return "multinomial";
+    case ResamplingScheme::stratified: return "stratified";
+    case ResamplingScheme::residual: return "residual";
+  }
+  return "unknown";
+}
+
+std::string ResamplingOptions::validate() const {
+  switch (scheme) {
+    case ResamplingScheme::systematic:
+    case ResamplingScheme::multinomial:
+    case ResamplingScheme::stratified:
+    case ResamplingScheme::residual: break;
+    default:
+      return "ResamplingOptions.scheme must be systematic, multinomial, stratified or residual (got enum value " +
+             std::to_string(static_cast<int>(scheme)) + ")";
+  }
+  if (block_size < 64 || block_size > (std::size_t{1} << 24))
+    return "ResamplingOptions.block_size must be in [64, 2^24] (got " + std::to_string(block_size) + ")";
+  return {};
+}
+
+Resampler::Resampler(const ResamplingOptions& options) : options_(options) {
+  if (const std::string e = options_.validate(); !e.empty()) throw std::invalid_argument(e);
+}
+
+void Resampler::reserve(std::size_t particles, std::size_t offspring) {
+  const std::size_t block = options_.block_size;
+  cumulative_.reserve(particles);
+  blocks_.reserve(block_count(particles, block));
+  if (options_.scheme == ResamplingScheme::residual) {
+    weights_.reserve(particles);
+    counts_.reserve(particles);
+  }
+  if (options_.scheme != ResamplingScheme::systematic) {
+    positions_.reserve(offspring + 2);
+    block_sums_.reserve(block_count(offspring, block) + 1);
+  }
+}
+
+// Per block: max, flags, then w = exp(l - block max) and its prefix sums; then, in block order, the
+// global max, each block's scale exp(block max - max) and offset; then C_i = scale w-prefix + offset.
+// The block-local max keeps each block's exponentials in range without a separate pass for the
+// global max; rescaling by exp(block max - max) afterwards is exact up to one rounding.
+Resampler::Normalized Resampler::normalize(std::span<const double> log_weights, bool keep_weights,
+                                           ResamplingSummary& summary) {
+  const std::size_t n = log_weights.size();
+  const std::size_t block = options_.block_size;
+  cumulative_.resize(n);
+  if (keep_weights) weights_.resize(n);
+  blocks_.resize(block_count(n, block));
+  const double* l = log_weights.data();
+  double* C = cumulative_.data();
+  double* w = keep_weights ? weights_.data() : nullptr;
+
+  for_each_block(n, block, [&](std::size_t b, std::size_t i0, std::size_t i1) {
+    BlockStats& s = blocks_[b];
+    Batch vmax(-kInf), vbad(0.0), vzero(0.0);
+    std::size_t i = i0;
+    for (; i + kLanes <= i1; i += kLanes) {
+      const Batch x = Batch::load_unaligned(l + i);
+      vmax = xsimd::max(vmax, x);
+      vbad += xsimd::select((x != x) || (x == Batch(kInf)), Batch(1.0), Batch(0.0));
+      vzero += xsimd::select(x == Batch(-kInf), Batch(1.0), Batch(0.0));
+    }
+    alignas(64) double lanes[kLanes];
+    vmax.store_aligned(lanes);
+    double top = -kInf;
+    for (double v : lanes) top = std::max(top, v);
+    double bad = xsimd::hadd(vbad), zero = xsimd::hadd(vzero);
+    for (; i < i1; ++i) {
+      top = std::max(top, l[i]);
+      bad += std::isnan(l[i]) || l[i] == kInf;
+      zero += l[i] == -kInf;
+    }
+    s = BlockStats{};
+    s.max = top;
+    s.bad = bad > 0;
+    s.zero = static_cast<std::size_t>(zero);
+    if (s.bad) return;
+    if (top == -kInf) {  // every weight of the block is zero: exp(-inf - -inf) would be NaN
+      std::fill(C + i0, C + i1, 0.0);
+      if (w) std::fill(w + i0, w + i1, 0.0);
+      return;
+    }
+    const Batch shift(top);
+    Batch squares(0.0);
+    i = i0;
+    for (; i + kLanes <= i1; i += kLanes) {
+      const Batch e = xsimd::exp(Batch::load_unaligned(l + i) - shift);
+      squares += e * e;
+      e.store_unaligned(C + i);
+    }
+    if (i < i1) {  // the same instructions on a padded register: exp(-inf) = 0 in the unused lanes
+      const Batch e = xsimd::exp(load_partial(l + i, i1 - i, -kInf) - shift);
+      squares += e * e;
+      store_partial(e, C + i, i1 - i);
+    }
+    if (w) std::copy(C + i0, C + i1, w + i0);
+    s.total = prefix_sums(C + i0, i1 - i0);
+    s.squares = xsimd::hadd(squares);
+  });
+
+  double top = -kInf;
+  bool bad = false;
+  for (const BlockStats& s : blocks_) {
+    top = std::max(top, s.max);
+    bad = bad || s.bad;
+    summary.zero_weight += s.zero;
+  }
+  if (bad) {
+    for (std::size_t i = 0; i < n; ++i)
+      if (std::isnan(l[i]) || l[i] == kInf)
+        throw std::invalid_argument("resample: log-weight " + std::to_string(i) + " is " +
+                                    (std::isnan(l[i]) ? "NaN" : "+inf") + "; expected a finite value or -inf");
+  }
+  if (top == -kInf)
+    throw std::invalid_argument("resample: every one of the " + std::to_string(n) +
+                                " log-weights is -inf; expected at least one finite");
+
+  double running = 0, squares = 0;
+  for (BlockStats& s : blocks_) {
+    s.scale = s.max == -kInf ? 0.0 : std::exp(s.max - top);
+    s.offset = running;
+    running += s.scale * s.total;
+    squares += (s.scale * s.scale) * s.squares;
+  }
+  for_each_block(n, block, [&](std::size_t b, std::size_t i0, std::size_t i1) {
+    const BlockStats& s = blocks_[b];
+    if (s.scale == 1.0 && s.offset == 0.0) return;  // the first block holding the max: C is final
+    const Batch scale(s.scale), offset(s.offset);
+    std::size_t i = i0;
+    for (; i + kLanes <= i1; i += kLanes) affine(scale, Batch::load_unaligned(C + i), offset).store_unaligned(C + i);
+    if (i < i1) store_partial(affine(scale, load_partial(C + i, i1 - i, 0.0), offset), C + i, i1 - i);
+  });
+  // Within a block C is nondecreasing (one monotone expression per element). Across a boundary the
+  // block's last C and the next block's offset are the same sum rounded by two code paths, which may
+  // differ by an ulp: the next block's leading zero weights (C exactly its offset) and any value
+  // below the previous C are set to the previous C, so C stays nondecreasing and a zero weight keeps
+  // an empty interval.
+  for (std::size_t b = 1; b < blocks_.size(); ++b) {
+    const std::size_t i0 = b * block, i1 = std::min(n, i0 + block);
+    const double previous = C[i0 - 1], offset = blocks_[b].offset;
+    for (std::size_t i = i0; i < i1 && (C[i] < previous || C[i] == offset); ++i) C[i] = previous;
+  }
+
+  // W is read back rather than taken from `running`, so that it is the last C exactly.
+  const double total = C[n - 1];
+  summary.effective_sample_size = running * running / squares;
+  summary.log_total_weight = top + std::log(total);
+  return {total, static_cast<std::size_t>(std::lower_bound(C, C + n, total) - C)};
+}
+
+namespace {
+
+/// t_0 <= ... <= t_{n-1}: the order statistics of n i.i.d. U(0, scale), as scale S_{j+1} / S_{n+1}
+/// with S_k the sum of k i.i.d. Exp(1) (exponential spacings): O(n), no sort. Output block b of
+/// `block` values draws from stream + b, S_{n+1}'s last term from stream + blocks.
+void sorted_uniforms(std::uint64_t seed, std::uint64_t stream, std::size_t n, double scale, double* t,
+                     std::size_t block, std::vector<double>& sums) {
+  const std::size_t blocks = block_count(n, block);
+  sums.resize(blocks + 1);
+  for_each_block(n, block, [&](std::size_t b, std::size_t j0, std::size_t j1) {
+    fill_uniform(seed, stream + b, std::span<double>(t + j0, j1 - j0));
+    std::size_t j = j0;
+    for (; j + kLanes <= j1; j += kLanes) (-xsimd::log(Batch::load_unaligned(t + j))).store_unaligned(t + j);
+    if (j < j1) store_partial(-xsimd::log(load_partial(t + j, j1 - j, 1.0)), t + j, j1 - j);
+    sums[b] = prefix_sums(t + j0, j1 - j0);
+  });
+  double last = 0;
+  fill_uniform(seed, stream + blocks, std::span<double>(&last, 1));
+  double running = 0;
+  for (std::size_t b = 0; b < blocks; ++b) {
+    const double s = sums[b];
+    sums[b] = running;
+    running += s;
+  }
+  const double factor = scale / (running - std::log(last));
+  for_each_block(n, block, [&](std::size_t b, std::size_t j0, std::size_t j1) {
+    const double offset = sums[b];
+    for (std::size_t j = j0; j < j1; ++j) t[j] = (t[j] + offset) * factor;
+  });
+}
+
+}  // namespace
+
+ResamplingSummary Resampler::resample(std::span<const double> log_weights, std::uint64_t seed, std::uint64_t stream,
+                                      std::span<std::uint32_t> ancestors) {
+  const std::size_t n = log_weights.size(), m = ancestors.size();
+  if (n == 0) throw std::invalid_argument("resample: no particles (log_weights is empty)");
+  if (m == 0) throw std::invalid_argument("resample: no offspring requested (ancestors is empty)");
+  if (n > kMaxIndex)
+    throw std::invalid_argument("resample: " + std::to_string(n) +
+                                " particles; at most 2^32 - 1 fit the 32-bit ancestor indices");
+  if (m > kMaxIndex)
+    throw std::invalid_argument("resample: " + std::to_string(m) + " offspring; at most 2^32 - 1 are supported");
+
+  const ResamplingScheme scheme = options_.scheme;
+  const std::size_t block = options_.block_size;
+  ResamplingSummary summary;
+  summary.scheme = scheme;
+  summary.particles = n;
+  summary.offspring = m;
+  const Normalized norm = normalize(log_weights, scheme == ResamplingScheme::residual, summary);
+  const double* C = cumulative_.data();
+  const std::size_t last = norm.last;
+  const double inv = static_cast<double>(m) / norm.total;  // s_i = C_i * inv: positions in output units
+  const double md = static_cast<double>(m);
+
+  switch (scheme) {
+    case ResamplingScheme::systematic: {
+      double u = 0;
+      fill_uniform(seed, stream, std::span<double>(&u, 1));
+      ancestors_from_counts(SystematicCount{C, inv, u, md, last, m}, last, ancestors, block);
+      break;
+    }
+    case ResamplingScheme::stratified: {
+      // T[0] = -inf, T[j + 1] = j + U_j, T[M' + 1] = +inf. For s with k = floor(s) in [0, M']: the
+      // strata below k - 1 lie wholly below s, those above k wholly above, so
+      // N = (k - 1) + [T[k] < s] + [T[k + 1] < s]  (T[k] = tau_{k-1}, T[k + 1] = tau_k).
+      positions_.resize(m + 2);
+      double* T = positions_.data();
+      T[0] = -kInf;
+      T[m + 1] = kInf;
+      for_each_block(m, block, [&](std::size_t b, std::size_t j0, std::size_t j1) {
+        fill_uniform(seed, stream + b, std::span<double>(T + 1 + j0, j1 - j0));
+        for (std::size_t j = j0; j < j1; ++j) T[j + 1] += static_cast<double>(j);
+      });
+      auto N = [=](std::size_t i) -> std::size_t {
+        const double s = C[i] * inv;
+        const std::size_t k = static_cast<std::size_t>(std::clamp(std::floor(s), 0.0, md));
+        const std::size_t c = k + (T[k] < s) + (T[k + 1] < s) - 1;  // T[0] < s always: no wrap-around
+        return i >= last ? m : c;
+      };
+      ancestors_from_counts(N, last, ancestors, block);
+      break;
+    }
+    case ResamplingScheme::multinomial: {
+      positions_.resize(m + 2);
+      sorted_uniforms(seed, stream, m, norm.total, positions_.data(), block, block_sums_);
+      ancestors_from_positions(C, last, positions_.data(), ancestors, block);
+      break;
+    }
+    case ResamplingScheme::residual: {
+      // Copies floor(s), residual r = s - floor(s) of s = M' w_i / W, per block; the residual prefix
+      // sums replace the weights in place.
+      counts_.resize(n);
+      double* R = weights_.data();
+      std::uint32_t* copies = counts_.data();
+      for_each_block(n, block, [&](std::size_t b, std::size_t i0, std::size_t i1) {
+        BlockStats& s = blocks_[b];
+        double carry = 0;
+        std::uint64_t sum = 0;
+        for (std::size_t i = i0; i < i1; ++i) {
+          const double x = s.scale * R[i] * inv;
+          const double f = std::min(std::floor(x), md);
+          copies[i] = static_cast<std::uint32_t>(f);
+          sum += copies[i];
+          carry += x - f;
+          R[i] = carry;
+        }
+        s.total = carry;
+        s.zero = sum;  // reused: the block's deterministic copies
+      });
+      std::uint64_t deterministic = 0;
+      double running = 0;
+      for (BlockStats& s : blocks_) {
+        deterministic += s.zero;
+        s.offset = running;
+        running += s.total;
+      }
+      // sum floor(s_i) <= sum s_i = M' (1 + O(M eps)): more than M' only if M M' exceeds ~4e15;
+      // then take copies from the most copied particles.
+      while (deterministic > m) {
+        --*std::max_element(copies, copies + n);
+        --deterministic;
+      }
+      const std::size_t draws = m - deterministic;
+      summary.residual_draws = draws;
+      if (draws > 0) {
+        for_each_block(n, block, [&](std::size_t b, std::size_t i0, std::size_t i1) {
+          const double offset = blocks_[b].offset;
+          for (std::size_t i = i0; i < i1; ++i) R[i] += offset;
+        });
+        const double total = R[n - 1];
+        const std::size_t last_r = std::lower_bound(R, R + n, total) - R;
+        positions_.resize(m + 2);
+        sorted_uniforms(seed, stream, draws, total, positions_.data(), block, block_sums_);
+        // The residual draws' ancestors go to the front of the output, are counted, then overwritten.
+        ancestors_from_positions(R, last_r, positions_.data(), ancestors.first(draws), block);
+        for (std::size_t j = 0; j < draws; ++j) ++copies[ancestors[j]];
+      }
+      std::uint32_t running_count = 0;
+      for (std::size_t i = 0; i < n; ++i) copies[i] = running_count += copies[i];
+      ancestors_from_counts([=](std::size_t i) -> std::size_t { return copies[i]; }, n - 1, ancestors, block);
+      break;
+    }
+  }
+  return summary;
+}
+
+ResamplingSummary resample(std::span<const double> log_weights, std::uint64_t seed, std::uint64_t stream,
+                           std::span<std::uint32_t> ancestors, const ResamplingOptions& options) {
+  Resampler resampler(options);
+  return resampler.resample(log_weights, seed, stream, ancestors);
+}
+
+}  // namespace bmm

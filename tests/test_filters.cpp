@@ -1,0 +1,206 @@
+// The two fusion filters on generated data: M+R without reduction is exact Bayes, SMC agrees with it,
+// both reach the paper's accuracy on a unique object, and M+R with p_S needs the exact product weights.
+#include "bmm/engine/filters.hpp"
+
+#include "bmm/models/map_estimate.hpp"
+#include "bmm/models/measurement_models.hpp"
+#include "bmm/models/sampling.hpp"
+#include "test_support.hpp"
+
+#include <doctest/doctest.h>
+
+#include <oneapi/tbb/task_arena.h>
+
+#include <cmath>
+#include <random>
+
+using namespace bmm;
+
+namespace {
+
+// Measurements z_t = w_t o q o s_t (paper eq. 7, with a symmetry element s_t for flipped views),
+// w_t ~ the p_G noise Bingham with concentration `noise_kappa`.
+std::vector<Quaternion> generate(const Quaternion& q, double noise_kappa, const std::vector<Quaternion>& flips,
+                                 std::uint64_t seed) {
+  const QuaternionArray<double> w = sample(gaussian_noise(noise_kappa), flips.size(), seed);
+  std::vector<Quaternion> z;
+  for (std::size_t t = 0; t < flips.size(); ++t) z.push_back((w[t] * q * flips[t]).normalized());
+  return z;
+}
+
+Quaternion random_rotation(std::mt19937_64& rng) { return Quaternion::from_wxyz(test::random_unit(rng)); }
+
+double map_error_deg(const BinghamMixture& posterior, const Quaternion& truth, std::uint64_t seed) {
+  MapOptions o;
+  o.samples = 20000;
+  MapEstimator estimator(o);
+  return angular_distance_deg(estimator.estimate(posterior, seed).mode, truth);
+}
+
+}  // namespace
+
+TEST_CASE("M+R without reduction is exact Bayes: posterior = normalized product of the likelihoods") {
+  std::mt19937_64 rng(12);
+  const Quaternion q = random_rotation(rng);
+  const std::vector<Quaternion> z = generate(q, -60, {Quaternion(), Quaternion(), Quaternion()}, 3);
+  GaussianModelOptions go;
+  go.kappa = -27;
+  go.alpha = {0.9, 0.1};
+  const GaussianMeasurementModel model(go);
+  MultiplyReduceOptions o;
+  o.n_max = 1000;  // never reduces: 2^3 components
+  MultiplyReduceFilter filter(o);
+  std::vector<BinghamMixture> likelihoods;
+  for (const Quaternion& zt : z) {
+    likelihoods.push_back(model.measurement_mixture(zt));
+    filter.step(likelihoods.back());
+  }
+  CHECK(filter.posterior().size() == 8);
+  // log posterior - sum_t log likelihood_t is the same constant everywhere ...
+  double c0 = 0;
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector4d x = test::random_unit(rng);
+    double sum = 0;
+    for (const auto& l : likelihoods) sum += l.log_density(x);
+    const double c = filter.posterior().log_density(x) - sum;
+    if (i == 0) c0 = c;
+    CHECK(c == doctest::Approx(c0).epsilon(1e-10));
+  }
+  // ... and the posterior integrates to one (direct integral over S^3).
+  const double mass = test::integrate_sphere([&](const Eigen::Vector4d& x) { return std::exp(filter.posterior().log_density(x)); }, 128, 128);
+  CHECK(std::abs(mass - 1) < 1e-8);
+}
+
+TEST_CASE("SMC agrees with exact M+R on a unimodal problem") {
+  std::mt19937_64 rng(5);
+  const Quaternion q = random_rotation(rng);
+  const std::vector<Quaternion> z = generate(q, -240, std::vector<Quaternion>(4), 8);
+  const GaussianMeasurementModel model;  // kappa -60, alpha (.95, .05)
+  SmcOptions so;
+  so.particles = 20000;
+  so.seed = 1;
+  SmcFilter smc(so);
+  MultiplyReduceOptions mo;
+  mo.n_max = 1000;
+  MultiplyReduceFilter mr(mo);
+  for (const Quaternion& zt : z) {
+    const BinghamMixture l = model.measurement_mixture(zt);
+    smc.step(l);
+    mr.step(l);
+  }
+  // MAP estimates agree to within the Monte-Carlo spread of a 20k-particle posterior fit (the
+  // posterior's angular std is ~ 19 deg / sqrt(4) ~ 5 deg; its mean is resolved to ~0.1 deg).
+  MapOptions o;
+  o.samples = 20000;
+  MapEstimator estimator(o);
+  const Quaternion a = estimator.estimate(smc.posterior(), 3).mode, b = estimator.estimate(mr.posterior(), 3).mode;
+  CHECK(angular_distance_deg(a, b) < 1.0);
+  // The posterior scatter matrices agree (its dominant eigenvalue and direction).
+  Eigen::Matrix4d sa = Eigen::Matrix4d::Zero(), sb = Eigen::Matrix4d::Zero();
+  for (std::size_t i = 0; i < smc.posterior().size(); ++i) sa += smc.posterior().weight(i) * smc.posterior().component(i).scatter();
+  for (std::size_t i = 0; i < mr.posterior().size(); ++i) sb += mr.posterior().weight(i) * mr.posterior().component(i).scatter();
+  CHECK((sa - sb).cwiseAbs().maxCoeff() < 0.01);
+  CHECK(smc.last_summary().effective_sample_size > 1000);
+}
+
+TEST_CASE("a unique object with ~4 degree noise: MAP error over the last ten views well under 2 degrees") {
+  std::mt19937_64 rng(77);
+  const Quaternion q = random_rotation(rng);
+  // noise kappa -1200: 68% of the rotation errors below ~4.4 degrees, as the paper's valve and control.
+  const std::vector<Quaternion> z = generate(q, -1200, std::vector<Quaternion>(20), 21);
+  const GaussianMeasurementModel model;  // Table II's best: kappa -60, alpha (.95, .05)
+  MultiplyReduceOptions mo;
+  mo.n_max = 1;
+  MultiplyReduceFilter mr(mo);
+  SmcOptions so;
+  so.particles = 20000;
+  SmcFilter smc(so);
+  double mr_sum = 0, smc_sum = 0;
+  for (std::size_t t = 0; t < z.size(); ++t) {
+    const BinghamMixture l = model.measurement_mixture(z[t]);
+    mr.step(l);
+    smc.step(l);
+    if (t >= 10) {
+      mr_sum += map_error_deg(mr.posterior(), q, t);
+      smc_sum += map_error_deg(smc.posterior(), q, t);
+    }
+    CHECK(mr.posterior().size() <= 1);
+  }
+  MESSAGE("avg MAP error over the last ten views: M+R " << mr_sum / 10 << " deg, SMC " << smc_sum / 10 << " deg");
+  CHECK(mr_sum / 10 < 2.0);
+  CHECK(smc_sum / 10 < 2.0);
+}
+
+TEST_CASE("M+R with p_S on a flipped sequence: exact product weights keep the truth, dropped ones do not") {
+  std::mt19937_64 rng(4);
+  const Quaternion q = random_rotation(rng);
+  const std::vector<Quaternion> group = rotation_group(Eigen::Vector3d::UnitZ(), 4);  // 0, +90, -90, 180
+  // 7 of 20 views flipped by +-90 or 180 degrees, 6 of them among the last ten (paper III-A, filter).
+  std::vector<Quaternion> flips(20);
+  flips[4] = group[1];
+  flips[11] = group[2];
+  flips[12] = group[3];
+  flips[14] = group[1];
+  flips[16] = group[3];
+  flips[17] = group[2];
+  flips[19] = group[1];
+  const std::vector<Quaternion> z = generate(q, -900, flips, 9);
+  SymmetricModelOptions so;
+  so.kappa = -120;
+  const SymmetricMeasurementModel model(so);
+  double worst_exact = 0, worst_dropped = 0;
+  MultiplyReduceOptions exact, dropped;
+  exact.n_max = dropped.n_max = 5;
+  dropped.exact_product_weights = false;
+  MultiplyReduceFilter a(exact), b(dropped);
+  for (std::size_t t = 0; t < z.size(); ++t) {
+    const BinghamMixture l = model.measurement_mixture(z[t]);
+    a.step(l);
+    b.step(l);
+    if (t >= 10) {
+      worst_exact = std::max(worst_exact, map_error_deg(a.posterior(), q, t));
+      worst_dropped = std::max(worst_dropped, map_error_deg(b.posterior(), q, t));
+    }
+  }
+  MESSAGE("max MAP error over the last ten views: exact weights " << worst_exact << " deg, dropped " << worst_dropped << " deg");
+  CHECK(worst_exact < 5.0);
+  CHECK(worst_dropped > 45.0);
+}
+
+TEST_CASE("same seed, same SMC posterior on 1 and 2 threads") {
+  const GaussianMeasurementModel model;
+  const BinghamMixture l1 = model.measurement_mixture(Quaternion(0.5, 0.5, 0.5, 0.5));
+  const BinghamMixture l2 = model.measurement_mixture(Quaternion(0.5, 0.5, 0.5, -0.5).normalized());
+  auto run = [&](int threads) {
+    SmcOptions o;
+    o.particles = 10000;
+    o.threads = threads;
+    o.seed = 99;
+    SmcFilter f(o);
+    f.step(l1);
+    f.step(l2);
+    CHECK(f.last_summary().threads_used == threads);
+    return f.posterior();
+  };
+  const BinghamMixture a = run(1), b = run(2);
+  REQUIRE(a.size() == b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    CHECK(a.weight(i) == b.weight(i));
+    CHECK(a.component(i).kappa() == b.component(i).kappa());
+    CHECK(a.component(i).basis() == b.component(i).basis());
+  }
+}
+
+TEST_CASE("invalid filter options are rejected") {
+  SmcOptions s;
+  s.particles = 1;
+  CHECK_THROWS_WITH_AS(SmcFilter{s}, doctest::Contains("particles"), std::invalid_argument);
+  s = {};
+  s.threads = -1;
+  CHECK_THROWS_WITH_AS(SmcFilter{s}, doctest::Contains("threads"), std::invalid_argument);
+  MultiplyReduceOptions m;
+  m.n_max = 0;
+  CHECK_THROWS_WITH_AS(MultiplyReduceFilter{m}, doctest::Contains("n_max"), std::invalid_argument);
+  MultiplyReduceFilter f;
+  CHECK_THROWS_AS(f.step(BinghamMixture{}), std::invalid_argument);
+}
