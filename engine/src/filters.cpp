@@ -53,6 +53,7 @@ SmcFilter::SmcFilter(const SmcOptions& options) : options_(options), resampler_(
   if (const std::string e = options_.validate(); !e.empty()) throw std::invalid_argument(e);
   arena_ = make_arena(options_.threads);
   fitter_ = make_mixture_fitter(options_.fit);
+  fitter_->reserve(options_.particles);  // its buffers now, not as page faults in the first step
   const std::size_t m = options_.particles;
   particles_.resize(m);
   resampled_.resize(m);

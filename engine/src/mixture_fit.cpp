@@ -535,7 +535,7 @@ BinghamMixture SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::s
 
   const double tau = kLogUniform + o.inlier_log_margin;
   const double tau_score = kLogUniform + o.score_log_margin;
-  // Candidates are only scored and classify samples: Newton to 1e-6 (30% cheaper than 1e-13) is
+  // Candidates are only scored and classify samples: Newton to 1e-6 (20-30% cheaper than 1e-13) is
   // plenty; components get the full o.fit.
   FitOptions candidate_fit = o.fit;
   candidate_fit.tolerance = std::max(o.fit.tolerance, kCandidateFitTolerance);

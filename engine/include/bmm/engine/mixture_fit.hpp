@@ -215,7 +215,7 @@ struct SampleConsensusOptions {
   /// sqrt(rho / 4096) = 0.002 at rho = 0.013. In [256, 2^24].
   std::size_t uniform_reference_points = 4096;
   /// The ML fit of the components. Candidates, which are only scored and classify samples, are
-  /// fitted with Newton's tolerance relaxed to max(fit.tolerance, 1e-6) (30% faster).
+  /// fitted with Newton's tolerance relaxed to max(fit.tolerance, 1e-6) (20-30% faster).
   FitOptions fit{};
 
   /// Empty if valid, otherwise what is wrong.
