@@ -112,13 +112,14 @@ BENCHMARK(BM_mixture_log_density_reference)->Unit(benchmark::kMicrosecond)->UseR
 /// MAP extraction (sample 50k from the mixture, evaluate, keep the best, refine) on a posterior-like
 /// 10-component mixture (peaked components, K = -60 .. -240) and on the 28-component view model.
 /// Arguments: model (0 = posterior-like, 1 = view model), refine (0/1), threads, sampler (0 = exact,
-/// 1 = metropolis_hastings).
+/// 1 = metropolis_hastings), samples (thousands; the paper's 50 by default).
 void BM_map_estimate(benchmark::State& state) {
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(state.range(2)));
   const bmm::BinghamMixture m = state.range(0) == 0 ? prior_model(3) : view_model(1);
   bmm::MapOptions options;
   options.refine = state.range(1) != 0;
   options.sampling.method = state.range(3) == 0 ? bmm::SamplingMethod::exact : bmm::SamplingMethod::metropolis_hastings;
+  options.samples = static_cast<std::size_t>(state.range(4)) * 1000;
   bmm::MapEstimator estimator(options);
   std::uint64_t seed = 1;
   int iterations = 0;
@@ -130,9 +131,10 @@ void BM_map_estimate(benchmark::State& state) {
   state.counters["refine_iterations"] = static_cast<double>(iterations) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_map_estimate)
-    ->ArgNames({"model", "refine", "threads", "mh"})
-    ->Args({0, 0, 1, 0})->Args({0, 1, 1, 0})->Args({0, 1, 2, 0})->Args({0, 1, 1, 1})->Args({0, 1, 2, 1})
-    ->Args({1, 1, 1, 0})->Args({1, 1, 2, 0})
+    ->ArgNames({"model", "refine", "threads", "mh", "ksamples"})
+    ->Args({0, 0, 1, 0, 50})->Args({0, 1, 1, 0, 50})->Args({0, 1, 2, 0, 50})->Args({0, 1, 1, 1, 50})
+    ->Args({0, 1, 2, 1, 50})->Args({1, 1, 1, 0, 50})->Args({1, 1, 2, 0, 50})
+    ->Args({0, 1, 2, 1, 5})->Args({1, 1, 2, 1, 5})
     ->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 /// MAP stages on their own, posterior-like model, 50k samples: 0 = mixture sampling (exact),

@@ -12,8 +12,8 @@
 namespace bmm {
 namespace {
 
-/// 2^x for x <= 0 (larger x is never needed: the log-sum-exp only exponentiates -|e - m|, here in
-/// base 2). x = k + f with k = round(x), |f| <= 1/2, both exact; 2^f by a minimax polynomial
+/// 2^x for x <= 0 (larger x is never needed: the log-sum-exp exponentiates only e_i - M and the
+/// rescale M - M', both <= 0, in base 2). x = k + f with k = round(x), |f| <= 1/2, both exact; 2^f by a minimax polynomial
 /// (Remez, relative error weight; degree 6 in float, 1.9e-9 before rounding the coefficients;
 /// degree 11 in double, 3.1e-18), then k added to the exponent bits. No division (xsimd 8.1's
 /// double exp has one) and, the argument being in base 2 already, no Cody-Waite reduction: 6 + 6

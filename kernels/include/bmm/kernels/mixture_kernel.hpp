@@ -21,7 +21,7 @@
 // whenever a new maximum appears, one exp(-|e_i - m|) per component) needs no buffer but chains
 // every exp to the running maximum, and the exps, the expensive part, then cannot overlap. Keeping
 // one chunk's e_i (32 registers, 2 KB of stack) gives both: every quadratic form is evaluated
-// once, the exps of a chunk are independent (1.4x faster in float and 1.45x in double than the
+// once, the exps of a chunk are independent (1.45x faster in float and in double than the
 // online form on the development machine, where the kernel is then bound by fused multiply-add
 // throughput), and any number of components works, with one extra exp per chunk for the rescale.
 // (The kernel runs this in base 2, on log2(e) e_i, so that the exponential is 2^x with an exact
@@ -42,19 +42,19 @@
 // and log-sum-exp passes a perturbation delta_i of e_i on as sum_i p_i delta_i; the exponential
 // (~1 ulp, mixture_kernel.cpp), xsimd's log and the accumulation of s cost a relative error of s of
 // at most ~3 N eps_T (one rounding per term, per add and per rescale), i.e. an absolute one of the
-// result; M + log s is rounded once more. So, as for one Bingham, the error is absolute and scales with the size of the terms
-// near q. Measured maxima of |err| / (eps_T * scale) over the 21,180 points of
+// result; M + log s is rounded once more. So, as for one Bingham, the error is absolute and scales
+// with the size of the terms near q. Measured maxima of |err| / (eps_T * scale) over the 21,180 points of
 // tests/test_mixture_kernel.cpp (1, 5, 28, 40 components; concentrations log-uniform in [-1e4, -1];
 // great circles and uniform components; offsets ~ -1e4 for some or all components; non-symmetric
 // A; a quarter of the points within 1e-3 of a mode; n in {0, 1, 7, 15, 16, 17, 1003}): float 0.35,
 // double 0.40, the same in the AVX-512 (FMA) and the SSE2 (BMM_NATIVE=OFF, no FMA) builds. The
 // largest errors are where every offset is ~ -1e4: the result is then ~ -1e4 and its own rounding
-// in T (3e-3 in float, 5e-12 in double absolute) dominates; elsewhere the ratio is below 0.16
+// in T (3e-3 in float, 5e-12 in double absolute) dominates; elsewhere the ratio is below 0.11
 // (float) and 0.31 (double), and the exp and the sum (the 3 N + 8 term) never dominate.
 //
 // Threads: TBB-parallel over fixed ranges of kMixtureParticleChunk particles (in the caller's
 // task_arena); each output depends on its own input only, by the same instruction sequence in the
-// body, the register tail and the padded tail, so results are bit-identical for any thread count,
+// body and in the padded tail, so results are bit-identical for any thread count,
 // chunking or sub-range.
 #include "bmm/kernels/bingham_kernel.hpp"
 #include "bmm/kernels/soa.hpp"
