@@ -48,3 +48,43 @@ TEST_CASE("invalid weights are rejected with a message naming them") {
   const BinghamMixture m({0.5 + 4e-10, 0.5}, {b, b});
   CHECK(m.weight(0) + m.weight(1) == doctest::Approx(1.0).epsilon(1e-16));
 }
+
+TEST_CASE("in-place assignment equals the factories, reuses storage and leaves *this unchanged on error") {
+  const Bingham a({-10, -5, -1}, Eigen::Matrix4d::Identity());
+  const Bingham b;  // uniform
+  const std::vector<double> w = {2.0, 6.0};
+  const std::vector<Bingham> comps = {a, b};
+  BinghamMixture m;
+  m.reserve(4);
+  m.assign_unnormalized(w, comps);
+  const BinghamMixture f = BinghamMixture::from_unnormalized(w, comps);
+  REQUIRE(m.size() == 2);
+  CHECK(m.weight(0) == f.weight(0));
+  CHECK(m.weight(1) == f.weight(1));
+  CHECK(m.weight(0) == doctest::Approx(0.25).epsilon(1e-15));
+  CHECK(m.log_weights()[1] == f.log_weights()[1]);
+  const Eigen::Vector4d x = Eigen::Vector4d(0.3, -0.2, 0.5, 0.7).normalized();
+  CHECK(m.log_density(x) == f.log_density(x));
+
+  // Log-weights: the same as from_log_weights, also for a weight that underflows.
+  const double lw[] = {-1000.0, 0.0};
+  m.assign_log_weights(lw, comps);
+  const BinghamMixture g = BinghamMixture::from_log_weights(lw, comps);
+  CHECK(m.weight(0) == 0.0);
+  CHECK(m.log_weights()[0] == g.log_weights()[0]);
+  CHECK(m.log_weights()[0] == doctest::Approx(-1000.0).epsilon(1e-15));
+  // The batch kernel's cached coefficients follow the assignment.
+  std::vector<double> wq{x[0]}, xq{x[1]}, yq{x[2]}, zq{x[3]}, out(1);
+  m.log_density(QuaternionSpan<double>{wq, xq, yq, zq}, std::span<double>(out));
+  CHECK(out[0] == doctest::Approx(g.log_density(x)).epsilon(1e-12));
+
+  // Errors: named, and the mixture keeps its previous value.
+  const std::vector<double> bad = {1.0, -1.0};
+  CHECK_THROWS_WITH_AS(m.assign_unnormalized(bad, comps), doctest::Contains("weight 1 = -1"), std::invalid_argument);
+  const double nan_lw[] = {NAN, 0.0};
+  CHECK_THROWS_WITH_AS(m.assign_log_weights(nan_lw, comps), doctest::Contains("log-weight 0"), std::invalid_argument);
+  CHECK_THROWS_WITH_AS(m.assign_unnormalized(std::vector<double>{1.0}, comps), doctest::Contains("1 weights for 2"),
+                       std::invalid_argument);
+  CHECK(m.log_weights()[0] == g.log_weights()[0]);
+  CHECK(m.weight(1) == 1.0);
+}

@@ -403,3 +403,26 @@ TEST_CASE("product mixture: 1 and 2 threads give the same components and weights
     CHECK(p1.component(k).basis() == p2.component(k).basis());
   }
 }
+
+TEST_CASE("MixtureMultiplier gives multiply()'s result into a reused mixture and rejects aliasing") {
+  std::mt19937_64 rng(8702);
+  const BinghamMixture a = three_components(rng), b = three_components(rng);
+  MixtureMultiplier multiplier;
+  BinghamMixture out;
+  for (int repeat = 0; repeat < 2; ++repeat) {  // the second product reuses the buffers
+    multiplier.multiply(a, b, out);
+    const BinghamMixture expected = multiply(a, b);
+    REQUIRE(out.size() == expected.size());
+    for (std::size_t k = 0; k < out.size(); ++k) {
+      CHECK(out.weight(k) == expected.weight(k));
+      CHECK(out.component(k).kappa() == expected.component(k).kappa());
+    }
+  }
+  BinghamMixture self = a;
+  CHECK_THROWS_WITH_AS(multiplier.multiply(self, b, self), doctest::Contains("also an input"), std::invalid_argument);
+  MixtureProductOptions dropped;
+  dropped.weights = MixtureProductWeights::dropped_integral;
+  MixtureMultiplier dm(dropped);
+  dm.multiply(a, b, out);
+  CHECK(out.weight(0) == doctest::Approx(a.weight(0) * b.weight(0)).epsilon(1e-12));
+}

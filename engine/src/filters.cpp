@@ -53,7 +53,6 @@ SmcFilter::SmcFilter(const SmcOptions& options) : options_(options), resampler_(
   if (const std::string e = options_.validate(); !e.empty()) throw std::invalid_argument(e);
   arena_ = make_arena(options_.threads);
   fitter_ = make_mixture_fitter(options_.fit);
-  fitter_->reserve(options_.particles);  // its buffers now, not as page faults in the first step
   const std::size_t m = options_.particles;
   particles_.resize(m);
   resampled_.resize(m);
@@ -61,8 +60,14 @@ SmcFilter::SmcFilter(const SmcOptions& options) : options_(options), resampler_(
   ancestors_.resize(m);
   resampler_.reserve(m, m);
   posterior_ = BinghamMixture(Bingham::uniform());
+  // Every buffer of the step path now (inside the arena, so per-thread scratch has a slot for each
+  // of its threads), so steps allocate nothing (tests/test_step_allocations.cpp).
+  const std::size_t max_components = max_fitted_components(options_.fit);
+  posterior_.reserve(max_components);
+  counts_.reserve(max_components);
   counts_.resize(1);
   arena_->execute([&] {
+    fitter_->reserve(m);  // its buffers now, not as page faults in the first step
     bmm::sample(posterior_, derived_seed(options_.seed, 0, kPrior), particles_.mutable_view(), counts_, options_.sampling);
   });
   summary_.threads_requested = options_.threads;
@@ -94,7 +99,7 @@ const StepSummary& SmcFilter::step(const BinghamMixture& measurement) {
     s.resampling_seconds = since(t0);
 
     t0 = Clock::now();
-    posterior_ = fitter_->fit(resampled_.view(), {}, derived_seed(options_.seed, t, kFit));
+    fitter_->fit(resampled_.view(), {}, derived_seed(options_.seed, t, kFit), posterior_);
     s.fit_seconds = since(t0);
 
     t0 = Clock::now();
@@ -119,7 +124,11 @@ MultiplyReduceFilter::MultiplyReduceFilter(const MultiplyReduceOptions& options)
   if (const std::string e = options_.validate(); !e.empty()) throw std::invalid_argument(e);
   arena_ = make_arena(options_.threads);
   reducer_ = make_reducer(options_.reduction);
+  MixtureProductOptions po;
+  po.weights = options_.exact_product_weights ? MixtureProductWeights::exact : MixtureProductWeights::dropped_integral;
+  multiplier_ = MixtureMultiplier(po);
   posterior_ = BinghamMixture(Bingham::uniform());
+  posterior_.reserve(options_.n_max);
   summary_.threads_requested = options_.threads;
   summary_.threads_used = arena_->max_concurrency();
 }
@@ -135,13 +144,11 @@ const StepSummary& MultiplyReduceFilter::step(const BinghamMixture& measurement)
   const auto t_step = Clock::now();
   arena_->execute([&] {
     auto t0 = Clock::now();
-    MixtureProductOptions po;
-    po.weights = options_.exact_product_weights ? MixtureProductWeights::exact : MixtureProductWeights::dropped_integral;
-    const BinghamMixture product = multiply(posterior_, measurement, po);
+    multiplier_.multiply(posterior_, measurement, product_);
     s.product_seconds = since(t0);
-    s.components_before_reduction = product.size();
+    s.components_before_reduction = product_.size();
     t0 = Clock::now();
-    posterior_ = reducer_->reduce(product, options_.n_max);
+    posterior_ = reducer_->reduce(product_, options_.n_max);
     s.reduction_seconds = since(t0);
   });
   s.components = posterior_.size();

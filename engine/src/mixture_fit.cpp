@@ -10,6 +10,7 @@
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <array>
@@ -144,27 +145,30 @@ struct InputInfo {
 };
 
 /// Also fills `block_weights` (if given) with the weight sum of each kBlock block.
+/// Per-block tallies of validate_input.
+struct InputBlock {
+  std::size_t bad = 0, positive = 0;
+  double weight = 0;
+};
+
 InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<const double> weights,
-                         std::vector<double>* block_weights = nullptr) {
+                         std::vector<InputBlock>& blocks, std::vector<double>* block_weights = nullptr) {
   const std::size_t n = q.size();
-  const std::string f = std::string("bmm::") + where + ": ";
+  // The message prefix, built only when there is an error (the fit is on an allocation-free path).
+  const auto f = [where] { return std::string("bmm::") + where + ": "; };
   if (q.x.size() != n || q.y.size() != n || q.z.size() != n)
-    throw std::invalid_argument(f + "sample component arrays have sizes w=" + std::to_string(n) + " x=" +
+    throw std::invalid_argument(f() + "sample component arrays have sizes w=" + std::to_string(n) + " x=" +
                                 std::to_string(q.x.size()) + " y=" + std::to_string(q.y.size()) + " z=" +
                                 std::to_string(q.z.size()) + ", expected all equal");
-  if (n == 0) throw std::invalid_argument(f + "no samples (expected at least one)");
+  if (n == 0) throw std::invalid_argument(f() + "no samples (expected at least one)");
   if (!weights.empty() && weights.size() != n)
-    throw std::invalid_argument(f + std::to_string(weights.size()) + " weights for " + std::to_string(n) +
+    throw std::invalid_argument(f() + std::to_string(weights.size()) + " weights for " + std::to_string(n) +
                                 " samples (expected one per sample, or none for equal weights)");
   // |q| within kUnitNormTolerance of 1, tested on |q|^2 (no square root in the loop).
   const double lo = (1 - kUnitNormTolerance) * (1 - kUnitNormTolerance);
   const double hi = (1 + kUnitNormTolerance) * (1 + kUnitNormTolerance);
   const std::size_t nb = blocks_of(n);
-  struct Block {
-    std::size_t bad = 0, positive = 0;
-    double weight = 0;
-  };
-  std::vector<Block> blocks(nb);
+  blocks.assign(nb, InputBlock{});
   tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
     const std::size_t begin = b * kBlock, end = std::min(n, begin + kBlock);
     std::size_t bad = 0, positive = end - begin;
@@ -193,13 +197,13 @@ InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<
         const Quaternion s = q[i];
         const double n2 = s.squared_norm();
         if (!(n2 >= lo && n2 <= hi))
-          throw std::invalid_argument(f + "sample " + std::to_string(i) + " = (" + format_number(s.w) + ", " +
+          throw std::invalid_argument(f() + "sample " + std::to_string(i) + " = (" + format_number(s.w) + ", " +
                                       format_number(s.x) + ", " + format_number(s.y) + ", " + format_number(s.z) +
                                       ") is not a unit quaternion (|q| = " + format_number(std::sqrt(n2)) +
                                       ", expected within " + format_number(kUnitNormTolerance, 3) + " of 1)");
         const double w = weights.empty() ? 1.0 : weights[i];
         if (!(w >= 0 && w <= std::numeric_limits<double>::max()))
-          throw std::invalid_argument(f + "weight " + std::to_string(i) + " = " + format_number(w) +
+          throw std::invalid_argument(f() + "weight " + std::to_string(i) + " = " + format_number(w) +
                                       " (expected finite and >= 0)");
       }
     }
@@ -210,9 +214,9 @@ InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<
     block_weights->resize(nb);
     for (std::size_t b = 0; b < nb; ++b) (*block_weights)[b] = blocks[b].weight;
   }
-  if (!(info.total_weight > 0)) throw std::invalid_argument(f + "the weights sum to zero (expected a positive sum)");
+  if (!(info.total_weight > 0)) throw std::invalid_argument(f() + "the weights sum to zero (expected a positive sum)");
   if (!std::isfinite(info.total_weight))
-    throw std::invalid_argument(f + "the weights sum to " + format_number(info.total_weight) + " (overflow)");
+    throw std::invalid_argument(f() + "the weights sum to " + format_number(info.total_weight) + " (overflow)");
   return info;
 }
 
@@ -332,6 +336,17 @@ std::string MixtureFitOptions::validate() const {
   return "MixtureFitOptions: method is not a known MixtureFitMethod";
 }
 
+std::size_t max_fitted_components(const MixtureFitOptions& options) {
+  // Sample consensus: max_components Binghams + the uniform leftovers. EM keeps or drops its
+  // starting components (consensus or k-means++), + its uniform component.
+  const auto consensus = [](const SampleConsensusOptions& c) { return static_cast<std::size_t>(std::max(c.max_components, 0)) + 1; };
+  if (options.method == MixtureFitMethod::em)
+    return options.em.initialization == EmInitialization::sample_consensus
+               ? consensus(options.em.consensus) + 1
+               : static_cast<std::size_t>(std::max(options.em.components, 0)) + 1;
+  return consensus(options.consensus);
+}
+
 std::unique_ptr<MixtureFitter> make_mixture_fitter(const MixtureFitOptions& options) {
   if (const std::string e = options.validate(); !e.empty()) throw std::invalid_argument(e);
   if (options.method == MixtureFitMethod::em) return std::make_unique<EmFitter>(options.em);
@@ -369,8 +384,20 @@ struct SampleConsensusFitter::Workspace {
     std::vector<std::uint8_t> bucket;
     std::vector<unsigned char> mask, previous_mask;
   };
-  tbb::enumerable_thread_specific<Scratch> scratch;
+  /// One scratch per thread slot of the calling arena (this_task_arena::current_thread_index()),
+  /// sized before each parallel region and pre-grown by reserve(): unlike thread-local storage, no
+  /// thread allocates its scratch on first use in the middle of a fit.
+  std::vector<Scratch> scratch;
+  Scratch& local() { return scratch[static_cast<std::size_t>(tbb::this_task_arena::current_thread_index())]; }
+  void ensure_slots() {
+    const auto slots = static_cast<std::size_t>(tbb::this_task_arena::max_concurrency());
+    if (scratch.size() < slots) scratch.resize(slots);
+  }
   std::vector<int> finalists;
+  std::vector<InputBlock> input_blocks;
+  /// The result under construction: Bingham components and weights (the uniform one last).
+  std::vector<Bingham> components;
+  std::vector<double> component_weights;
 
   struct BlockResult {
     Moments inliers;
@@ -400,6 +427,20 @@ void SampleConsensusFitter::reserve(std::size_t max_samples, bool weighted) {
   work_->scoring_index.reserve(m);
   work_->trials.resize(static_cast<std::size_t>(options_.trials_per_round));
   work_->finalists.reserve(static_cast<std::size_t>(options_.trials_per_round));
+  work_->components.reserve(static_cast<std::size_t>(options_.max_components) + 1);
+  work_->component_weights.reserve(static_cast<std::size_t>(options_.max_components) + 1);
+  work_->input_blocks.reserve(nb);
+  work_->ensure_slots();
+  const std::size_t per_thread = std::max(m, kBlock);
+  for (Workspace::Scratch& s : work_->scratch) {
+    s.closeness.reserve(m);
+    s.bucket.reserve(m);
+    s.order.reserve(m);
+    s.log_density.reserve(per_thread);
+    s.factor.reserve(per_thread);
+    s.mask.reserve(m);
+    s.previous_mask.reserve(m);
+  }
 }
 
 SampleConsensusFitter::~SampleConsensusFitter() = default;
@@ -523,10 +564,10 @@ double score(const Bingham& b, const ScoringSet& S, double tau_s, Scratch& scrat
 
 }  // namespace
 
-BinghamMixture SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const double> weights,
-                                          std::uint64_t seed) {
+void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const double> weights, std::uint64_t seed,
+                                BinghamMixture& out) {
   const auto start = std::chrono::steady_clock::now();
-  const InputInfo info = validate_input("SampleConsensusFitter::fit", samples, weights, &work_->input_weight);
+  const InputInfo info = validate_input("SampleConsensusFitter::fit", samples, weights, work_->input_blocks, &work_->input_weight);
   const SampleConsensusOptions& o = options_;
   Workspace& work = *work_;
   summary_ = MixtureFitSummary{};
@@ -572,8 +613,11 @@ BinghamMixture SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::s
   const std::size_t nb = src.count.size();
   double remaining_weight = info.total_weight;
 
-  std::vector<double> component_weights;
-  std::vector<Bingham> components;
+  std::vector<double>& component_weights = work.component_weights;
+  std::vector<Bingham>& components = work.components;
+  component_weights.clear();
+  components.clear();
+  work.ensure_slots();
   bool converged = true;
   const std::size_t min_samples = std::max(o.min_inliers, kMinimalSubset);
 
@@ -597,7 +641,7 @@ BinghamMixture SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::s
       Workspace::Trial& trial = work.trials[t];
       trial.valid = false;
       trial.score = -std::numeric_limits<double>::infinity();
-      Workspace::Scratch& scratch = work.scratch.local();
+      Workspace::Scratch& scratch = work.local();
       RandomStream rng(seed, stream0 + 1 + static_cast<std::uint64_t>(t));
       const std::size_t seed_j = draw_cumulative(work.scoring_cumulative, rng.uniform() * work.scoring_cumulative.back());
       std::array<std::size_t, 256> chosen;
@@ -698,7 +742,7 @@ BinghamMixture SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::s
                       });
     tbb::parallel_for(std::size_t{0}, n_final, [&](std::size_t f) {
       Workspace::Trial& trial = work.trials[work.finalists[f]];
-      Workspace::Scratch& scratch = work.scratch.local();
+      Workspace::Scratch& scratch = work.local();
       trial.candidate = refine(trial.candidate, scoring, tau, o.refinement_passes, candidate_fit, scratch);
       trial.score = score(trial.candidate, scoring, tau_score, scratch);
     });
@@ -718,7 +762,7 @@ BinghamMixture SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::s
     tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
       const std::size_t begin = b * kBlock, count = src.count[b];
       if (count == 0) return;
-      Workspace::Scratch& scratch = work.scratch.local();
+      Workspace::Scratch& scratch = work.local();
       scratch.log_density.resize(kBlock);
       scratch.factor.resize(kBlock);
       const QuaternionSpan<double> qb = src.q.subspan(begin, count);
@@ -807,11 +851,10 @@ BinghamMixture SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::s
     component_weights.push_back(remaining_weight);
     components.push_back(Bingham::uniform());
   }
-  BinghamMixture result = BinghamMixture::from_unnormalized(std::move(component_weights), std::move(components));
-  for (std::size_t i = 0; i < result.size(); ++i)
-    if (is_uniform(result.component(i))) summary_.uniform_weight += result.weight(i);
+  out.assign_unnormalized(component_weights, components);
+  for (std::size_t i = 0; i < out.size(); ++i)
+    if (is_uniform(out.component(i))) summary_.uniform_weight += out.weight(i);
   summary_.seconds = seconds_since(start);
-  return result;
 }
 
 // =============================================================================================
@@ -827,6 +870,7 @@ struct EmFitter::Workspace {
   std::vector<double> block_sums;  // per block: components x 11 moments, uniform share, log-likelihood
   QuaternionArray<double> subsample;
   std::vector<double> subsample_weight, distance;
+  std::vector<InputBlock> input_blocks;
 };
 
 EmFitter::EmFitter(const EmOptions& options) : options_(options), work_(std::make_unique<Workspace>()) {
@@ -940,9 +984,10 @@ BinghamMixture kmeans_plus_plus(Work& work, const Source& src, double total_weig
 
 }  // namespace
 
-BinghamMixture EmFitter::fit(QuaternionSpan<double> samples, std::span<const double> weights, std::uint64_t seed) {
+void EmFitter::fit(QuaternionSpan<double> samples, std::span<const double> weights, std::uint64_t seed,
+                   BinghamMixture& out) {
   const auto start = std::chrono::steady_clock::now();
-  const InputInfo info = validate_input("EmFitter::fit", samples, weights);
+  const InputInfo info = validate_input("EmFitter::fit", samples, weights, work_->input_blocks);
   BinghamMixture initial;
   std::uint64_t candidates = 0;
   if (options_.initialization == EmInitialization::sample_consensus) {
@@ -951,16 +996,15 @@ BinghamMixture EmFitter::fit(QuaternionSpan<double> samples, std::span<const dou
   } else {
     initial = kmeans_plus_plus(*work_, Source{samples, weights}, info.total_weight, options_, seed);
   }
-  BinghamMixture result = run(initial, samples, weights, info.total_weight);
+  out = run(initial, samples, weights, info.total_weight);
   summary_.candidates = candidates;
   summary_.seconds = seconds_since(start);
-  return result;
 }
 
 BinghamMixture EmFitter::fit_from(const BinghamMixture& start_mixture, QuaternionSpan<double> samples,
                                   std::span<const double> weights) {
   const auto start = std::chrono::steady_clock::now();
-  const InputInfo info = validate_input("EmFitter::fit_from", samples, weights);
+  const InputInfo info = validate_input("EmFitter::fit_from", samples, weights, work_->input_blocks);
   if (start_mixture.empty()) throw std::invalid_argument("bmm::EmFitter::fit_from: the starting mixture is empty");
   BinghamMixture result = run(start_mixture, samples, weights, info.total_weight);
   summary_.seconds = seconds_since(start);

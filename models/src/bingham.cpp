@@ -63,7 +63,10 @@ Bingham::Bingham(const Vector3& kappa, const Matrix4& V) {
 
   // Sort K ascending, carrying the columns along; v4 (the mode) stays last.
   std::array<int, 3> order{0, 1, 2};
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return kappa[a] < kappa[b]; });
+  // A stable insertion sort of three (std::stable_sort would allocate a temporary buffer, and this
+  // constructor runs on the filters' allocation-free step path).
+  for (int i = 1; i < 3; ++i)
+    for (int j = i; j > 0 && kappa[order[j]] < kappa[order[j - 1]]; --j) std::swap(order[j], order[j - 1]);
   for (int i = 0; i < 3; ++i) {
     kappa_[i] = kappa[order[i]];
     V_.col(i) = W.col(order[i]);

@@ -19,7 +19,7 @@ void check_sizes(std::size_t weights, std::size_t components) {
   if (components == 0) throw std::invalid_argument("BinghamMixture: no components");
 }
 
-double checked_sum(const std::vector<double>& weights) {
+double checked_sum(std::span<const double> weights) {
   double sum = 0;
   for (std::size_t i = 0; i < weights.size(); ++i) {
     if (!(std::isfinite(weights[i]) && weights[i] >= 0))
@@ -47,18 +47,29 @@ BinghamMixture::BinghamMixture(std::vector<double> weights, std::vector<Bingham>
 BinghamMixture::BinghamMixture(const Bingham& b) : weights_{1.0}, components_{b} { build_coefficients(); }
 
 BinghamMixture BinghamMixture::from_unnormalized(std::vector<double> weights, std::vector<Bingham> components) {
-  check_sizes(weights.size(), components.size());
-  const double sum = checked_sum(weights);
-  if (!(sum > 0)) throw std::invalid_argument("BinghamMixture: the weights sum to zero");
-  for (double& w : weights) w /= sum;
   BinghamMixture m;
-  m.weights_ = std::move(weights);
-  m.components_ = std::move(components);
-  m.build_coefficients();
+  m.assign_unnormalized(weights, components);
   return m;
 }
 
 BinghamMixture BinghamMixture::from_log_weights(std::span<const double> log_weights, std::vector<Bingham> components) {
+  BinghamMixture m;
+  m.assign_log_weights(log_weights, components);
+  return m;
+}
+
+void BinghamMixture::assign_unnormalized(std::span<const double> weights, std::span<const Bingham> components) {
+  check_sizes(weights.size(), components.size());
+  const double sum = checked_sum(weights);
+  if (!(sum > 0)) throw std::invalid_argument("BinghamMixture: the weights sum to zero");
+  weights_.resize(weights.size());
+  for (std::size_t i = 0; i < weights.size(); ++i) weights_[i] = weights[i] / sum;
+  components_.assign(components.begin(), components.end());
+  log_weights_.clear();  // build_coefficients takes log(weight)
+  build_coefficients();
+}
+
+void BinghamMixture::assign_log_weights(std::span<const double> log_weights, std::span<const Bingham> components) {
   check_sizes(log_weights.size(), components.size());
   double top = -std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < log_weights.size(); ++i) {
@@ -69,19 +80,25 @@ BinghamMixture BinghamMixture::from_log_weights(std::span<const double> log_weig
     top = std::max(top, l);
   }
   if (!std::isfinite(top)) throw std::invalid_argument("BinghamMixture: every log-weight is -inf");
-  std::vector<double> weights(log_weights.size());
+  const std::size_t n = log_weights.size();
+  weights_.resize(n);
   double sum = 0;
-  for (std::size_t i = 0; i < weights.size(); ++i) sum += weights[i] = std::exp(log_weights[i] - top);
-  for (double& w : weights) w /= sum;
+  for (std::size_t i = 0; i < n; ++i) sum += weights_[i] = std::exp(log_weights[i] - top);
+  for (double& w : weights_) w /= sum;
   // log alpha_i = l_i - (top + log sum): exact even where alpha_i underflows as a double.
   const double log_total = top + std::log(sum);
-  BinghamMixture m;
-  m.log_weights_.resize(log_weights.size());
-  for (std::size_t i = 0; i < log_weights.size(); ++i) m.log_weights_[i] = log_weights[i] - log_total;
-  m.weights_ = std::move(weights);
-  m.components_ = std::move(components);
-  m.build_coefficients();
-  return m;
+  log_weights_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) log_weights_[i] = log_weights[i] - log_total;
+  components_.assign(components.begin(), components.end());
+  build_coefficients();
+}
+
+void BinghamMixture::reserve(std::size_t n) {
+  weights_.reserve(n);
+  log_weights_.reserve(n);
+  components_.reserve(n);
+  coefficients_float_.reserve(n);
+  coefficients_double_.reserve(n);
 }
 
 void BinghamMixture::build_coefficients() {

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <optional>
 #include <stdexcept>
 #include <vector>
 
@@ -27,25 +26,39 @@ void check_not_empty(const char* function, const BinghamMixture& a, const Bingha
 
 }  // namespace
 
-BinghamMixture multiply(const BinghamMixture& a, const BinghamMixture& b, const MixtureProductOptions& options) {
-  if (const std::string e = options.validate(); !e.empty()) throw std::invalid_argument(e);
+MixtureMultiplier::MixtureMultiplier(const MixtureProductOptions& options) : options_(options) {
+  if (const std::string e = options_.validate(); !e.empty()) throw std::invalid_argument(e);
+}
+
+void MixtureMultiplier::reserve(std::size_t pairs) {
+  log_weights_.reserve(pairs);
+  components_.reserve(pairs);
+}
+
+void MixtureMultiplier::multiply(const BinghamMixture& a, const BinghamMixture& b, BinghamMixture& out) {
   check_not_empty("multiply", a, b);
+  if (&out == &a || &out == &b)
+    throw std::invalid_argument("MixtureMultiplier::multiply: the output mixture is also an input; expected a distinct one");
   const std::size_t N = a.size(), M = b.size();
+  log_weights_.resize(N * M);
+  components_.resize(N * M);
+  const bool exact = options_.weights == MixtureProductWeights::exact;
   // One product (an eigendecomposition and a normalizer) per pair, each independent of the others.
-  std::vector<std::optional<BinghamProduct>> products(N * M);
   tbb::parallel_for(std::size_t{0}, N * M, [&](std::size_t k) {
-    products[k].emplace(multiply(a.component(k / M), b.component(k % M)));
+    const std::size_t i = k / M, j = k % M;
+    BinghamProduct p = bmm::multiply(a.component(i), b.component(j));
+    components_[k] = p.product;
+    // log alpha_i + log beta_j (+ log I_ij): -inf for a zero weight, which assign_log_weights keeps as 0.
+    log_weights_[k] = a.log_weights()[i] + b.log_weights()[j] + (exact ? p.log_integral : 0.0);
   });
-  std::vector<double> log_weights(N * M);
-  std::vector<Bingham> components;
-  components.reserve(N * M);
-  for (std::size_t k = 0; k < N * M; ++k) {
-    // log alpha_i + log beta_j (+ log I_ij): -inf for a zero weight, which from_log_weights keeps as 0.
-    log_weights[k] = a.log_weights()[k / M] + b.log_weights()[k % M];
-    if (options.weights == MixtureProductWeights::exact) log_weights[k] += products[k]->log_integral;
-    components.push_back(std::move(products[k]->product));
-  }
-  return BinghamMixture::from_log_weights(log_weights, std::move(components));
+  out.assign_log_weights(log_weights_, components_);
+}
+
+BinghamMixture multiply(const BinghamMixture& a, const BinghamMixture& b, const MixtureProductOptions& options) {
+  MixtureMultiplier multiplier(options);
+  BinghamMixture out;
+  multiplier.multiply(a, b, out);
+  return out;
 }
 
 double log_product_integral(const BinghamMixture& a, const BinghamMixture& b) {

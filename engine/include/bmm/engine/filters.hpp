@@ -22,6 +22,7 @@
 #include "bmm/engine/resampling.hpp"
 #include "bmm/kernels/soa.hpp"
 #include "bmm/models/mixture.hpp"
+#include "bmm/models/mixture_product.hpp"
 #include "bmm/models/mixture_sampling.hpp"
 
 #include <oneapi/tbb/task_arena.h>
@@ -143,6 +144,8 @@ class MultiplyReduceFilter final : public OrientationFilter {
   MultiplyReduceOptions options_;
   std::unique_ptr<oneapi::tbb::task_arena> arena_;
   std::unique_ptr<MixtureReducer> reducer_;
+  MixtureMultiplier multiplier_;
+  BinghamMixture product_;  // prior x measurement, before the reduction (storage reused)
   BinghamMixture posterior_;
   std::size_t steps_ = 0;
   StepSummary summary_;

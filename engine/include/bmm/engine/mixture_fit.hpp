@@ -44,8 +44,8 @@
 //
 // Work space: the per-sample buffers (remaining samples, masks, per-block sums, thread-local
 // scratch) are owned by the fitter and reused, so a fitter object fits many sample sets without
-// reallocating them once it has seen the largest; small per-round bookkeeping (component lists,
-// EM's per-iteration sums) and the returned BinghamMixture still allocate.
+// reallocating them once it has seen the largest. Sample consensus then allocates nothing per fit
+// (tests/test_step_allocations.cpp counts); EM still allocates its small per-iteration lists.
 #include "bmm/kernels/soa.hpp"
 #include "bmm/models/fit.hpp"
 #include "bmm/models/mixture.hpp"
@@ -96,8 +96,18 @@ class MixtureFitter {
   /// sample, positive sum). The same (samples, weights, seed) give the same mixture on any thread
   /// count. Throws std::invalid_argument naming the first bad sample or weight, a size mismatch,
   /// or an empty sample set.
-  virtual BinghamMixture fit(QuaternionSpan<double> samples, std::span<const double> weights,
-                             std::uint64_t seed) = 0;
+  ///
+  /// This form writes the result into `out`, reusing its storage: with the fitter's work space
+  /// reserved (reserve()) and `out` holding (or having reserved) max_components + 1 components, a
+  /// sample-consensus fit performs no heap allocation (the SMC step relies on that).
+  virtual void fit(QuaternionSpan<double> samples, std::span<const double> weights, std::uint64_t seed,
+                   BinghamMixture& out) = 0;
+  /// Convenience forms returning a new mixture.
+  BinghamMixture fit(QuaternionSpan<double> samples, std::span<const double> weights, std::uint64_t seed) {
+    BinghamMixture out;
+    fit(samples, weights, seed, out);
+    return out;
+  }
   BinghamMixture fit(QuaternionSpan<double> samples, std::uint64_t seed) {
     return fit(samples, {}, seed);
   }
@@ -232,8 +242,8 @@ class SampleConsensusFitter final : public MixtureFitter {
   SampleConsensusFitter& operator=(SampleConsensusFitter&&) noexcept;
 
   using MixtureFitter::fit;
-  BinghamMixture fit(QuaternionSpan<double> samples, std::span<const double> weights,
-                     std::uint64_t seed) override;
+  void fit(QuaternionSpan<double> samples, std::span<const double> weights, std::uint64_t seed,
+           BinghamMixture& out) override;
   void reserve(std::size_t max_samples, bool weighted = false) override;
   const MixtureFitSummary& summary() const override { return summary_; }
   const char* name() const override { return "sample_consensus"; }
@@ -299,8 +309,8 @@ class EmFitter final : public MixtureFitter {
   EmFitter& operator=(EmFitter&&) noexcept;
 
   using MixtureFitter::fit;
-  BinghamMixture fit(QuaternionSpan<double> samples, std::span<const double> weights,
-                     std::uint64_t seed) override;
+  void fit(QuaternionSpan<double> samples, std::span<const double> weights, std::uint64_t seed,
+           BinghamMixture& out) override;
   void reserve(std::size_t max_samples, bool weighted = false) override;
   /// EM from a given starting mixture (its Bingham components and weights; a uniform component of
   /// it, K = 0, is taken as EM's uniform component). Deterministic: EM draws no random numbers.
@@ -334,6 +344,10 @@ struct MixtureFitOptions {
 };
 
 /// The fitter `options.method` names, with its options (validated: std::invalid_argument).
+/// The most components (the uniform one included) a fitter with these options can return, for
+/// reserving the output mixture's storage.
+std::size_t max_fitted_components(const MixtureFitOptions& options);
+
 std::unique_ptr<MixtureFitter> make_mixture_fitter(const MixtureFitOptions& options = {});
 
 }  // namespace bmm

@@ -43,6 +43,15 @@ class BinghamMixture {
   /// normalized log-weights are kept exactly (log_weights()), even where weight() underflows to 0.
   static BinghamMixture from_log_weights(std::span<const double> log_weights, std::vector<Bingham> components);
 
+  /// In-place forms of from_unnormalized and from_log_weights: the same validation and the same
+  /// result, written into *this. Its storage is reused, so once it has held (or reserved) as many
+  /// components, no heap allocation happens: the filters' step path relies on that. On an exception
+  /// *this is unchanged. The spans must not alias this mixture's own weights or components.
+  void assign_unnormalized(std::span<const double> weights, std::span<const Bingham> components);
+  void assign_log_weights(std::span<const double> log_weights, std::span<const Bingham> components);
+  /// Storage for n components, so later assignments of up to n do not allocate.
+  void reserve(std::size_t n);
+
   std::size_t size() const { return components_.size(); }
   bool empty() const { return components_.empty(); }
   std::span<const double> weights() const { return weights_; }

@@ -22,7 +22,9 @@
 // the paper's reported M+R failure with p_S). It exists only to reproduce that comparison.
 #include "bmm/models/mixture.hpp"
 
+#include <cstddef>
 #include <string>
+#include <vector>
 
 namespace bmm {
 
@@ -45,6 +47,26 @@ struct MixtureProductOptions {
 /// std::logic_error if either mixture is empty, and std::invalid_argument (from
 /// BinghamMixture::from_log_weights) if every pair has weight zero.
 BinghamMixture multiply(const BinghamMixture& a, const BinghamMixture& b, const MixtureProductOptions& options = {});
+
+/// The same product with reusable storage, for loops that must not allocate (the M+R step): the
+/// multiplier owns the per-pair buffers, `out` keeps its own, so once both have held N * M
+/// components a product of that size performs no heap allocation. Same result as multiply() above.
+class MixtureMultiplier {
+ public:
+  /// Validates `options` (std::invalid_argument).
+  explicit MixtureMultiplier(const MixtureProductOptions& options = {});
+  /// out = the normalized product of a and b. `out` must not be `a` or `b` (std::invalid_argument);
+  /// otherwise as multiply().
+  void multiply(const BinghamMixture& a, const BinghamMixture& b, BinghamMixture& out);
+  /// Buffers for products of up to `pairs` components.
+  void reserve(std::size_t pairs);
+  const MixtureProductOptions& options() const { return options_; }
+
+ private:
+  MixtureProductOptions options_;
+  std::vector<double> log_weights_;
+  std::vector<Bingham> components_;
+};
 
 /// log Z = log Int A B dS = log sum_ij alpha_i beta_j I_ij (the evidence of the Bayes update, e.g.
 /// for tests or model comparison). Throws std::logic_error if either mixture is empty.
