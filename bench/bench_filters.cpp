@@ -77,7 +77,12 @@ void BM_smc_step_views28(benchmark::State& state) {
   }
   times.report(state);
 }
-BENCHMARK(BM_smc_step_views28)->Args({100000, 1})->Args({100000, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
+// Scaling: particle counts 10k, 100k, 1M (time should grow linearly) on 1 and 2 threads.
+BENCHMARK(BM_smc_step_views28)
+    ->ArgNames({"particles", "threads"})
+    ->ArgsProduct({{10000, 100000, 1000000}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_mr_step_views28_nmax10(benchmark::State& state) {
   bmm::ViewModelOptions vo;
@@ -94,6 +99,6 @@ void BM_mr_step_views28_nmax10(benchmark::State& state) {
   for (auto _ : state) times.add(filter.step(view_measurement(model, 28, k++ % 28)));
   times.report(state);
 }
-BENCHMARK(BM_mr_step_views28_nmax10)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_mr_step_views28_nmax10)->ArgNames({"threads"})->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

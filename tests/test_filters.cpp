@@ -9,10 +9,15 @@
 
 #include <doctest/doctest.h>
 
+#include <oneapi/tbb/info.h>
+#include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
+#include <atomic>
 #include <cmath>
+#include <filesystem>
 #include <random>
+#include <utility>
 
 using namespace bmm;
 
@@ -203,4 +208,88 @@ TEST_CASE("invalid filter options are rejected") {
   CHECK_THROWS_WITH_AS(MultiplyReduceFilter{m}, doctest::Contains("n_max"), std::invalid_argument);
   MultiplyReduceFilter f;
   CHECK_THROWS_AS(f.step(BinghamMixture{}), std::invalid_argument);
+}
+
+namespace {
+/// Threads of this process now (Linux: the entries of /proc/self/task).
+std::size_t process_threads() {
+  std::size_t n = 0;
+  for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator("/proc/self/task")) ++n;
+  return n;
+}
+}  // namespace
+
+TEST_CASE("a host arena: the filter runs in it, and nested filters add no threads beyond oneTBB's pool") {
+  const GaussianMeasurementModel model;
+  const BinghamMixture l1 = model.measurement_mixture(Quaternion(0.5, 0.5, 0.5, 0.5));
+  const BinghamMixture l2 = model.measurement_mixture(Quaternion(0.5, 0.5, 0.5, -0.5).normalized());
+  auto run = [&](int threads, oneapi::tbb::task_arena* arena) {
+    SmcOptions o;
+    o.particles = 10000;
+    o.threads = threads;
+    o.arena = arena;
+    o.seed = 99;
+    SmcFilter f(o);
+    f.step(l1);
+    f.step(l2);
+    return std::make_pair(f.posterior(), f.last_summary().threads_used);
+  };
+  oneapi::tbb::task_arena host(1);
+  const auto [own, own_threads] = run(1, nullptr);
+  const auto [hosted, hosted_threads] = run(2, &host);  // `threads` is ignored when an arena is given
+  CHECK(own_threads == 1);
+  CHECK(hosted_threads == 1);
+  REQUIRE(own.size() == hosted.size());
+  for (std::size_t i = 0; i < own.size(); ++i) CHECK(own.weight(i) == hosted.weight(i));
+
+  // A host that already keeps oneTBB busy runs two all-core filters from its own parallel tasks: the
+  // process never holds more threads than the main thread plus oneTBB's one worker pool
+  // (default_concurrency - 1 workers), and each filter gives the result it gives alone.
+  const std::size_t limit = 1 + static_cast<std::size_t>(oneapi::tbb::info::default_concurrency());
+  std::vector<BinghamMixture> nested(2);
+  std::atomic<std::size_t> most{0};
+  oneapi::tbb::parallel_for(0, 2, [&](int k) {
+    nested[static_cast<std::size_t>(k)] = run(0, nullptr).first;
+    std::size_t now = process_threads(), seen = most.load();
+    while (now > seen && !most.compare_exchange_weak(seen, now)) {}
+  });
+  CHECK(most.load() <= limit);
+  const BinghamMixture alone = run(0, nullptr).first;
+  for (const BinghamMixture& m : nested) {
+    REQUIRE(m.size() == alone.size());
+    for (std::size_t i = 0; i < m.size(); ++i) CHECK(m.weight(i) == alone.weight(i));
+  }
+}
+
+TEST_CASE("float32 weighting costs no accuracy: MAP errors equal float64's on generated sequences") {
+  // Five seeded p_G sequences (noise as the paper's valve: 68% of the errors below ~4.4 degrees),
+  // 100k particles as in the paper; the same seed for both precisions.
+  const GaussianMeasurementModel model;
+  double sum32 = 0, sum64 = 0, largest_difference = 0;
+  for (std::uint64_t sequence = 0; sequence < 5; ++sequence) {
+    std::mt19937_64 rng(500 + sequence);
+    const Quaternion q = random_rotation(rng);
+    const std::vector<Quaternion> z = generate(q, -1200, std::vector<Quaternion>(20), 600 + sequence);
+    SmcOptions o;
+    o.seed = sequence;
+    o.weighting_precision = Precision::float32;
+    SmcFilter f32(o);
+    o.weighting_precision = Precision::float64;
+    SmcFilter f64(o);
+    for (std::size_t t = 0; t < z.size(); ++t) {
+      const BinghamMixture l = model.measurement_mixture(z[t]);
+      f32.step(l);
+      f64.step(l);
+      if (t >= 10) {
+        const double e32 = map_error_deg(f32.posterior(), q, t), e64 = map_error_deg(f64.posterior(), q, t);
+        sum32 += e32;
+        sum64 += e64;
+        largest_difference = std::max(largest_difference, std::abs(e32 - e64));
+      }
+    }
+  }
+  MESSAGE("avg MAP error over the last ten views of 5 sequences: float32 weighting " << sum32 / 50 << " deg, float64 "
+          << sum64 / 50 << " deg; largest per-view difference " << largest_difference << " deg");
+  CHECK(std::abs(sum32 - sum64) / 50 < 0.05);
+  CHECK(largest_difference < 0.25);
 }

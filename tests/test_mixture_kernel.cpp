@@ -271,3 +271,49 @@ TEST_CASE("BinghamMixture scatter is the weighted sum of component scatters") {
       S(i, j) = S(j, i) = test::integrate_sphere([&](const Eigen::Vector4d& x) { return x[i] * x[j] * std::exp(m.log_density(x)); });
   CHECK((m.scatter() - S).cwiseAbs().maxCoeff() < 1e-11);
 }
+
+TEST_CASE("mixed-precision kernel (double particles, float arithmetic) vs the double reference") {
+  std::mt19937_64 rng(7003);
+  const double eps = std::numeric_limits<float>::epsilon();
+  double worst = 0;
+  std::size_t points = 0;
+  for (std::size_t N : {1, 28, 40}) {
+    for (Kind kind : {Kind::plain, Kind::with_uniform_and_great_circles, Kind::underflowing_weights}) {
+      const Case c = make_case(N, kind, rng);
+      const MixtureCoefficients<float> k = coefficients_of<float>(c.components);
+      // Sizes around the 512-particle sub-ranges, the 2048-particle TBB chunks and register tails.
+      for (std::size_t n : {0, 1, 17, 511, 513, 2049, 5000}) {
+        const QuaternionArray<double> q = make_points<double>(n, c, rng);
+        std::vector<double> out(n, 12345.0), ref(n);
+        mixture_log_density_mixed(k, q.view(), out);
+        mixture_log_density_reference<double>(c.components, q.view(), ref);
+        for (std::size_t p = 0; p < n; ++p) {
+          const double scale = error_scale(c.components, as_double(q, p), ref[p]) / 4 * 5;  // 5 sum p_i(...)
+          const double err = std::abs(out[p] - ref[p]);
+          worst = std::max(worst, err / (eps * scale));
+          ++points;
+          if (!(err <= eps * scale)) {
+            CAPTURE(N);
+            CAPTURE(n);
+            CAPTURE(p);
+            CHECK(err <= eps * scale);
+          }
+        }
+        // Bit-identical on 1 and 2 threads.
+        std::vector<double> one(n), two(n);
+        tbb::task_arena(1).execute([&] { mixture_log_density_mixed(k, q.view(), one); });
+        tbb::task_arena(2).execute([&] { mixture_log_density_mixed(k, q.view(), two); });
+        CHECK(one == two);
+      }
+    }
+  }
+  MESSAGE("mixed precision: max |err| / (eps_f * scale) over " << points << " points: " << worst);
+  CHECK(points > 0);
+  // Arguments: sizes and aliasing are checked as in the pure kernels.
+  const Case c = make_case(3, Kind::plain, rng);
+  const MixtureCoefficients<float> k = coefficients_of<float>(c.components);
+  QuaternionArray<double> q = make_points<double>(8, c, rng);
+  std::vector<double> short_out(7);
+  CHECK_THROWS_WITH_AS(mixture_log_density_mixed(k, q.view(), short_out), doctest::Contains("'out' has 7"),
+                       std::invalid_argument);
+}

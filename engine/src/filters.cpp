@@ -26,10 +26,14 @@ std::uint64_t derived_seed(std::uint64_t seed, std::size_t step, int stage) {
 
 enum Stage { kPrior = 0, kResampling = 1, kFit = 2, kSampling = 3 };
 
-std::unique_ptr<oneapi::tbb::task_arena> make_arena(int threads) {
+/// The host's arena if given, else a new one of `threads` threads owned by `owned`.
+oneapi::tbb::task_arena* choose_arena(oneapi::tbb::task_arena* host, int threads,
+                                      std::unique_ptr<oneapi::tbb::task_arena>& owned) {
+  if (host) return host;
   // (Copied to a prvalue first: TBB declares `automatic` without an out-of-line definition.)
   const int automatic = int{oneapi::tbb::task_arena::automatic};
-  return std::make_unique<oneapi::tbb::task_arena>(threads == 0 ? automatic : threads);
+  owned = std::make_unique<oneapi::tbb::task_arena>(threads == 0 ? automatic : threads);
+  return owned.get();
 }
 
 std::string check_threads(int threads) {
@@ -43,6 +47,9 @@ std::string SmcOptions::validate() const {
   if (particles < 2) return "SmcOptions: particles = " + std::to_string(particles) + " must be >= 2";
   if (particles > (std::size_t{1} << 31)) return "SmcOptions: particles = " + std::to_string(particles) + " must be <= 2^31";
   if (auto e = check_threads(threads); !e.empty()) return "SmcOptions: " + e;
+  if (weighting_precision != Precision::float32 && weighting_precision != Precision::float64)
+    return "SmcOptions: weighting_precision must be float32 or float64 (got enum value " +
+           std::to_string(static_cast<int>(weighting_precision)) + ")";
   if (auto e = resampling.validate(); !e.empty()) return "SmcOptions.resampling: " + e;
   if (auto e = fit.validate(); !e.empty()) return "SmcOptions.fit: " + e;
   if (auto e = sampling.validate(); !e.empty()) return "SmcOptions.sampling: " + e;
@@ -51,7 +58,7 @@ std::string SmcOptions::validate() const {
 
 SmcFilter::SmcFilter(const SmcOptions& options) : options_(options), resampler_(options.resampling) {
   if (const std::string e = options_.validate(); !e.empty()) throw std::invalid_argument(e);
-  arena_ = make_arena(options_.threads);
+  arena_ = choose_arena(options_.arena, options_.threads, owned_arena_);
   fitter_ = make_mixture_fitter(options_.fit);
   const std::size_t m = options_.particles;
   particles_.resize(m);
@@ -86,7 +93,7 @@ const StepSummary& SmcFilter::step(const BinghamMixture& measurement) {
   const auto t_step = Clock::now();
   arena_->execute([&] {
     auto t0 = Clock::now();
-    measurement.log_density(particles_.view(), std::span<double>(log_weights_));
+    measurement.log_density(particles_.view(), std::span<double>(log_weights_), options_.weighting_precision);
     s.weighting_seconds = since(t0);
 
     t0 = Clock::now();
@@ -122,7 +129,7 @@ std::string MultiplyReduceOptions::validate() const {
 
 MultiplyReduceFilter::MultiplyReduceFilter(const MultiplyReduceOptions& options) : options_(options) {
   if (const std::string e = options_.validate(); !e.empty()) throw std::invalid_argument(e);
-  arena_ = make_arena(options_.threads);
+  arena_ = choose_arena(options_.arena, options_.threads, owned_arena_);
   reducer_ = make_reducer(options_.reduction);
   MixtureProductOptions po;
   po.weights = options_.exact_product_weights ? MixtureProductWeights::exact : MixtureProductWeights::dropped_integral;

@@ -184,6 +184,62 @@ void mixture_log_density(const MixtureCoefficientsView<T>& coefficients, std::ty
   });
 }
 
+void mixture_log_density_mixed(const MixtureCoefficientsView<float>& coefficients, QuaternionSpan<double> q,
+                               std::span<double> out) {
+  constexpr const char* f = "mixture_log_density_mixed";
+  const std::size_t n = simd::checked_size<double>(f, "q", q);
+  simd::check_size(f, "out", out.size(), "q", n);
+  const std::array<const double*, 4> q_in = {q.w.data(), q.x.data(), q.y.data(), q.z.data()};
+  const std::array<const char*, 4> in_names = {"q.w", "q.x", "q.y", "q.z"};
+  for (std::size_t c = 0; c < 4; ++c) {
+    if (n > 0 && out.data() == q_in[c])
+      throw std::invalid_argument(std::string("bmm::") + f + ": output 'out' is input '" + in_names[c] +
+                                  "' (the log-density cannot be computed in place)");
+    simd::check_overlap(f, "out", out.data(), in_names[c], q_in[c], n);
+  }
+  Components<float> k;
+  k.n = coefficients.size();
+  k.offset = coefficients.offset.data();
+  for (std::size_t j = 0; j < 10; ++j) {
+    if (coefficients.c[j].size() != k.n)
+      throw std::invalid_argument(std::string("bmm::") + f + ": coefficient array c[" + std::to_string(j) + "] has " +
+                                  std::to_string(coefficients.c[j].size()) + " entries, expected " +
+                                  std::to_string(k.n) + " (the number of offsets)");
+    k.c[j] = coefficients.c[j].data();
+  }
+  if (n == 0) return;
+  if (k.n == 0) {
+    std::fill(out.begin(), out.end(), -std::numeric_limits<double>::infinity());
+    return;
+  }
+  // One range: round its particles to float on the stack (a vectorized conversion loop), run the
+  // float kernel, widen the results. Ranges are the same fixed chunks as the pure kernels'.
+  constexpr std::size_t kSub = 512;  // 10 KB of stack per sub-range
+  const auto range = [&](std::size_t begin, std::size_t end) {
+    alignas(64) float buffer[4][kSub];
+    alignas(64) float result[kSub];
+    const std::array<const float*, 4> in = {buffer[0], buffer[1], buffer[2], buffer[3]};
+    for (std::size_t b = begin; b < end; b += kSub) {
+      const std::size_t m = std::min(kSub, end - b);
+      for (std::size_t j = 0; j < m; ++j) buffer[0][j] = static_cast<float>(q.w[b + j]);
+      for (std::size_t j = 0; j < m; ++j) buffer[1][j] = static_cast<float>(q.x[b + j]);
+      for (std::size_t j = 0; j < m; ++j) buffer[2][j] = static_cast<float>(q.y[b + j]);
+      for (std::size_t j = 0; j < m; ++j) buffer[3][j] = static_cast<float>(q.z[b + j]);
+      evaluate_range<float>(k, in, result, 0, m);
+      for (std::size_t j = 0; j < m; ++j) out[b + j] = static_cast<double>(result[j]);
+    }
+  };
+  if (n <= kMixtureParticleChunk) {
+    range(0, n);
+    return;
+  }
+  const std::size_t chunks = (n + kMixtureParticleChunk - 1) / kMixtureParticleChunk;
+  tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t chunk) {
+    const std::size_t begin = chunk * kMixtureParticleChunk;
+    range(begin, std::min(n, begin + kMixtureParticleChunk));
+  });
+}
+
 template void mixture_log_density<float>(const MixtureCoefficientsView<float>&,
                                          std::type_identity_t<QuaternionSpan<float>>,
                                          std::type_identity_t<std::span<float>>);

@@ -140,6 +140,14 @@ void BinghamMixture::log_density(QuaternionSpan<double> q, std::span<double> out
   mixture_log_density<double>(coefficients_double_.view(), q, out);
 }
 
+void BinghamMixture::log_density(QuaternionSpan<double> q, std::span<double> out, Precision precision) const {
+  if (components_.empty()) throw std::logic_error("BinghamMixture::log_density: the mixture is empty");
+  if (precision == Precision::float32)
+    mixture_log_density_mixed(coefficients_float_.view(), q, out);
+  else
+    mixture_log_density<double>(coefficients_double_.view(), q, out);
+}
+
 Eigen::Matrix4d BinghamMixture::scatter() const {
   Eigen::Matrix4d S = Eigen::Matrix4d::Zero();
   for (std::size_t i = 0; i < size(); ++i) S += weights_[i] * components_[i].scatter();

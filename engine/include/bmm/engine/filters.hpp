@@ -14,7 +14,8 @@
 //     by default, eq. 14).
 //
 // Stages are chosen by value in the options; every stage sees only its own options. Each filter runs
-// its parallel stages inside its own oneTBB task_arena with `threads` threads (0: all cores), so a host
+// its parallel stages inside its own oneTBB task_arena with `threads` threads (0: all cores) — or in an
+// arena the host application passes in (`arena`) —, so a host
 // application's own TBB work is not oversubscribed and one thread works. Same seed, same result, on any
 // thread count.
 #include "bmm/engine/mixture_fit.hpp"
@@ -49,7 +50,7 @@ struct StepSummary {
   std::size_t components = 0;       ///< components of the posterior mixture
   std::size_t components_before_reduction = 0;  ///< M+R: N x M
   int threads_requested = 0;        ///< the `threads` option (0 = all)
-  int threads_used = 0;             ///< the arena's concurrency
+  int threads_used = 0;             ///< the arena's concurrency (the host arena's, if one was given)
 };
 
 /// The interface both filters implement.
@@ -73,6 +74,16 @@ struct SmcOptions {
   std::uint64_t seed = 0;
   /// Threads of the filter's task_arena; 0 = all cores.
   int threads = 0;
+  /// If set, the filter runs its parallel stages in this arena (e.g. the host application's own,
+  /// to share its thread budget) instead of creating one; `threads` is then ignored. Not owned: it
+  /// must outlive the filter. All oneTBB arenas draw on one process-wide worker pool sized to the
+  /// hardware, so the filter's work never adds threads beyond it either way.
+  oneapi::tbb::task_arena* arena = nullptr;
+  /// Arithmetic of the weighting stage (the particles are double either way): float32 runs the
+  /// measurement log-density in float, ~2x faster; log-weights then carry an absolute error of
+  /// ~1e-7 (sum |A| + |log F|) (a few 1e-4 nats at kappa ~ -900), far below the Monte-Carlo noise of
+  /// the weights. Measured MAP-error cost: bench/README.md ("float vs double weighting").
+  Precision weighting_precision = Precision::float32;
   ResamplingOptions resampling{};
   MixtureFitOptions fit{};
   /// How the next prior's particles are drawn from the fitted posterior (paper: Metropolis-Hastings;
@@ -101,7 +112,8 @@ class SmcFilter final : public OrientationFilter {
 
  private:
   SmcOptions options_;
-  std::unique_ptr<oneapi::tbb::task_arena> arena_;
+  std::unique_ptr<oneapi::tbb::task_arena> owned_arena_;
+  oneapi::tbb::task_arena* arena_ = nullptr;  // owned_arena_ or options_.arena
   std::unique_ptr<MixtureFitter> fitter_;
   Resampler resampler_;
   QuaternionArray<double> particles_;  // prior particles
@@ -119,6 +131,11 @@ struct MultiplyReduceOptions {
   std::size_t n_max = 10;
   /// Threads of the filter's task_arena; 0 = all cores.
   int threads = 0;
+  /// If set, the filter runs its parallel stages in this arena (e.g. the host application's own,
+  /// to share its thread budget) instead of creating one; `threads` is then ignored. Not owned: it
+  /// must outlive the filter. All oneTBB arenas draw on one process-wide worker pool sized to the
+  /// hardware, so the filter's work never adds threads beyond it either way.
+  oneapi::tbb::task_arena* arena = nullptr;
   ReductionOptions reduction{};
   /// true: w_ij = alpha_i beta_j Int(B_i B_j) (exact Bayes, eq. 13 normalized). false: drop the
   /// integral, w_ij = alpha_i beta_j, as the older C library did — only to show what that costs.
@@ -142,7 +159,8 @@ class MultiplyReduceFilter final : public OrientationFilter {
 
  private:
   MultiplyReduceOptions options_;
-  std::unique_ptr<oneapi::tbb::task_arena> arena_;
+  std::unique_ptr<oneapi::tbb::task_arena> owned_arena_;
+  oneapi::tbb::task_arena* arena_ = nullptr;  // owned_arena_ or options_.arena
   std::unique_ptr<MixtureReducer> reducer_;
   MixtureMultiplier multiplier_;
   BinghamMixture product_;  // prior x measurement, before the reduction (storage reused)

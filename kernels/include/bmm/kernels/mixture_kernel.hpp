@@ -159,6 +159,25 @@ void mixture_log_density(const MixtureCoefficients<T>& coefficients, std::type_i
   mixture_log_density<T>(coefficients.view(), q, out);
 }
 
+/// Arithmetic of a batch log-density over double particles.
+enum class Precision {
+  /// float arithmetic on rounded copies of the particles (16 lanes per AVX-512 register, ~2x the
+  /// throughput): enough where only weight ratios matter, e.g. SMC weighting.
+  float32,
+  /// double throughout.
+  float64,
+};
+
+/// Mixed precision: out[i] = log BMM(q[i]) for double particles and a double output, computed by the
+/// float kernel on q rounded to float (in stack buffers of kMixtureParticleChunk particles; no heap).
+/// Numeric contract: the float contract above with one more eps_f sum|A_i| for the rounding of q
+/// (|q^T A q - q~^T A q~| <= eps_f sum_jk |A_jk| for |q| <= 1):
+///   |out - ref| <= eps_f * (5 sum_i p_i (sum_jk |A_i,jk| + |o_i|) + 2 |ref| + 3 N + 8).
+/// Sizes as for mixture_log_density (std::invalid_argument otherwise); TBB-parallel in the same
+/// fixed ranges, bit-identical for any thread count.
+void mixture_log_density_mixed(const MixtureCoefficientsView<float>& coefficients, QuaternionSpan<double> q,
+                               std::span<double> out);
+
 /// One component for the scalar reference: log alpha (finite or -inf), A and log F as in
 /// MixtureCoefficients::add.
 struct MixtureReferenceComponent {

@@ -74,6 +74,10 @@ class BinghamMixture {
   /// (std::invalid_argument); an empty mixture throws std::logic_error as the scalar form does.
   void log_density(QuaternionSpan<float> q, std::span<float> out) const;
   void log_density(QuaternionSpan<double> q, std::span<double> out) const;
+  /// Double particles with the arithmetic chosen: Precision::float64 is the form above,
+  /// Precision::float32 the mixed kernel (mixture_log_density_mixed: float arithmetic, ~2x faster,
+  /// error bound in eps_f instead of eps_d).
+  void log_density(QuaternionSpan<double> q, std::span<double> out, Precision precision) const;
 
   /// The cached kernel coefficients (components of zero weight left out), for callers that run
   /// mixture_log_density themselves, e.g. on a sub-range.

@@ -1,0 +1,175 @@
+// Step latency for embedding: 1,000 consecutive SMC and M+R steps on a generated view-classification
+// sequence (the 28-component model), on 1 and 2 threads. Reports the p50, p99 and max step latency
+// (wall clock per step, milliseconds) and the heap allocations per step after the first, counted by
+// replacing the global operator new and the C allocation functions for this program.
+//
+//   bench/bench_latency [--benchmark_filter=smc|mr]    (BMM_LATENCY_STEPS=N to change the 1,000)
+#include "bmm/engine/filters.hpp"
+#include "bmm/models/measurement_models.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <numbers>
+#include <string>
+#include <vector>
+
+namespace {
+std::atomic<bool> counting{false};
+std::atomic<long> allocations{0};
+inline void count_one() {
+  if (counting.load(std::memory_order_relaxed)) allocations.fetch_add(1, std::memory_order_relaxed);
+}
+}  // namespace
+
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+void __libc_free(void*);
+void* malloc(std::size_t n) {
+  count_one();
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t n, std::size_t size) {
+  count_one();
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t n) {
+  count_one();
+  return __libc_realloc(p, n);
+}
+void* memalign(std::size_t alignment, std::size_t n) {
+  count_one();
+  return __libc_memalign(alignment, n);
+}
+void* aligned_alloc(std::size_t alignment, std::size_t n) {
+  count_one();
+  return __libc_memalign(alignment, n);
+}
+int posix_memalign(void** p, std::size_t alignment, std::size_t n) {
+  count_one();
+  *p = __libc_memalign(alignment, n);
+  return *p ? 0 : 12;  // ENOMEM
+}
+void free(void* p) { __libc_free(p); }
+}
+
+void* operator new(std::size_t n) {
+  count_one();
+  if (void* p = __libc_malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new(std::size_t n, std::align_val_t a) {
+  count_one();
+  if (void* p = __libc_memalign(static_cast<std::size_t>(a), n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
+void operator delete(void* p) noexcept { __libc_free(p); }
+void operator delete(void* p, std::size_t) noexcept { __libc_free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::size_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+
+namespace {
+
+std::size_t steps_from_environment() {
+  const char* s = std::getenv("BMM_LATENCY_STEPS");
+  const long n = s ? std::strtol(s, nullptr, 10) : 1000;
+  return static_cast<std::size_t>(std::max(2L, n));
+}
+
+// 28 training directions over the upper half-sphere (a Fibonacci lattice), as the paper's views.
+std::vector<Eigen::Vector3d> half_sphere_directions(int n) {
+  std::vector<Eigen::Vector3d> d;
+  const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double z = 1 - (i + 0.5) / n;
+    const double r = std::sqrt(1 - z * z);
+    d.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
+  }
+  return d;
+}
+
+/// One object seen from a camera that visits the training views in a fixed pseudo-random order; the
+/// classifier puts 0.8 on the true view and shares 0.2 over the rest. All measurement mixtures are
+/// built before timing (a robot's perception stage makes them).
+std::vector<bmm::BinghamMixture> view_sequence(std::size_t steps) {
+  const std::vector<Eigen::Vector3d> directions = half_sphere_directions(28);
+  bmm::ViewModelOptions vo;
+  vo.directions = directions;
+  const bmm::ViewClassificationModel model(vo);
+  const bmm::Quaternion truth = bmm::Quaternion(0.9, 0.1, -0.3, 0.2).normalized();
+  std::vector<bmm::BinghamMixture> z;
+  z.reserve(steps);
+  for (std::size_t t = 0; t < steps; ++t) {
+    const std::size_t view = (11 * t + 3) % directions.size();
+    const Eigen::Vector3d c = truth.rotate(directions[view]);
+    const bmm::Quaternion camera = bmm::shortest_arc(Eigen::Vector3d(0, 0, 1), -c);  // -R_cam e_z = c
+    std::vector<double> p(directions.size(), 0.2 / (directions.size() - 1));
+    p[view] = 0.8;
+    z.push_back(model.measurement_mixture(camera, p));
+  }
+  return z;
+}
+
+void run_sequence(benchmark::State& state, bmm::OrientationFilter& filter) {
+  const std::size_t steps = steps_from_environment();
+  const std::vector<bmm::BinghamMixture> z = view_sequence(steps);
+  std::vector<double> latency_ms(steps);
+  long allocations_after_first = 0;
+  for (auto _ : state) {
+    for (std::size_t t = 0; t < steps; ++t) {
+      if (t == 1) {
+        allocations = 0;
+        counting = true;
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      filter.step(z[t]);
+      latency_ms[t] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    }
+    counting = false;
+    allocations_after_first = allocations.load();
+  }
+  std::vector<double> sorted(latency_ms.begin() + 1, latency_ms.end());  // the first step is setup
+  std::sort(sorted.begin(), sorted.end());
+  const auto quantile = [&](double p) { return sorted[static_cast<std::size_t>(p * static_cast<double>(sorted.size() - 1))]; };
+  state.counters["steps"] = static_cast<double>(steps);
+  state.counters["first_ms"] = latency_ms[0];
+  state.counters["p50_ms"] = quantile(0.5);
+  state.counters["p99_ms"] = quantile(0.99);
+  state.counters["max_ms"] = sorted.back();
+  state.counters["allocations_per_step"] = static_cast<double>(allocations_after_first) / static_cast<double>(steps - 1);
+  state.counters["threads"] = filter.last_summary().threads_used;
+}
+
+void BM_latency_smc_views28(benchmark::State& state) {
+  bmm::SmcOptions o;
+  o.particles = 100000;
+  o.threads = static_cast<int>(state.range(0));
+  bmm::SmcFilter filter(o);
+  run_sequence(state, filter);
+}
+BENCHMARK(BM_latency_smc_views28)->ArgNames({"threads"})->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+
+void BM_latency_mr_views28_nmax10(benchmark::State& state) {
+  bmm::MultiplyReduceOptions o;
+  o.n_max = 10;
+  o.threads = static_cast<int>(state.range(0));
+  bmm::MultiplyReduceFilter filter(o);
+  run_sequence(state, filter);
+}
+BENCHMARK(BM_latency_mr_views28_nmax10)->ArgNames({"threads"})->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+
+}  // namespace
