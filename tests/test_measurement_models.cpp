@@ -484,3 +484,28 @@ TEST_CASE("options are normalized once at construction") {
   const ViewClassificationModel view(v);
   CHECK(std::abs(view.options().directions[0].norm() - 1) < 1e-15);
 }
+
+TEST_CASE("in-place measurement mixtures equal the returned ones; invalid input leaves `out` untouched") {
+  const Quaternion z = Quaternion(0.3, -0.4, 0.5, 0.7).normalized();
+  const Eigen::Vector4d x = Eigen::Vector4d(0.1, 0.9, -0.3, 0.2).normalized();
+  BinghamMixture out;
+  const GaussianMeasurementModel g;
+  g.measurement_mixture(z, out);
+  CHECK(out.log_density(x) == g.measurement_mixture(z).log_density(x));
+  const SymmetricMeasurementModel s;
+  s.measurement_mixture(z, out);
+  CHECK(out.size() == s.component_count());
+  CHECK(out.log_density(x) == s.measurement_mixture(z).log_density(x));
+  ViewModelOptions vo;
+  vo.directions = {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 1).normalized()};
+  const ViewClassificationModel v(vo);
+  const std::vector<double> p = {0.7, 0.0, 0.3};
+  v.measurement_mixture(z, p, out);
+  CHECK(out.size() == 2);  // the zero-probability view drops out
+  CHECK(out.log_density(x) == v.measurement_mixture(z, p).log_density(x));
+  const double before = out.log_density(x);
+  const std::vector<double> bad = {0.7, 0.7, -0.4};
+  CHECK_THROWS_AS(v.measurement_mixture(z, bad, out), std::invalid_argument);
+  CHECK_THROWS_AS(g.measurement_mixture(Quaternion(2, 0, 0, 0), out), std::invalid_argument);
+  CHECK(out.log_density(x) == before);
+}

@@ -130,9 +130,18 @@ GaussianMeasurementModel::GaussianMeasurementModel(const GaussianModelOptions& o
 }
 
 BinghamMixture GaussianMeasurementModel::measurement_mixture(const Quaternion& z) const {
+  BinghamMixture out;
+  measurement_mixture(z, out);
+  return out;
+}
+
+void GaussianMeasurementModel::measurement_mixture(const Quaternion& z, BinghamMixture& out) const {
   const Quaternion t = checked_unit(z, "GaussianMeasurementModel", "measurement z");
-  return BinghamMixture::from_unnormalized({options_.alpha[0], options_.alpha[1]},
-                                           {left_inverted(noise_.component(0), t), noise_.component(1)});
+  const Bingham noise = left_inverted(noise_.component(0), t);
+  out.clear_for_assignment();
+  out.append(options_.alpha[0], noise);
+  out.append(options_.alpha[1], noise_.component(1));
+  out.finish_assignment();  // alpha was validated at construction: cannot throw
 }
 
 // --- p_S ---------------------------------------------------------------------------------------------
@@ -209,13 +218,19 @@ SymmetricMeasurementModel::SymmetricMeasurementModel(const SymmetricModelOptions
 }
 
 BinghamMixture SymmetricMeasurementModel::measurement_mixture(const Quaternion& z) const {
+  BinghamMixture out;
+  measurement_mixture(z, out);
+  return out;
+}
+
+void SymmetricMeasurementModel::measurement_mixture(const Quaternion& z, BinghamMixture& out) const {
   const Quaternion t = checked_unit(z, "SymmetricMeasurementModel", "measurement z");
-  std::vector<Bingham> components;
-  components.reserve(component_count());
+  out.clear_for_assignment();
   // z = w o q o s  <=>  w = (z o s*) o q*: component j is the left inversion for z o s_j*.
-  for (const Quaternion& s_inv : inverse_group_) components.push_back(left_inverted(noise_, t * s_inv));
-  components.push_back(uniform_);
-  return BinghamMixture::from_unnormalized(options_.alpha, std::move(components));
+  for (std::size_t j = 0; j < inverse_group_.size(); ++j)
+    out.append(options_.alpha[j], left_inverted(noise_, t * inverse_group_[j]));
+  out.append(options_.alpha.back(), uniform_);
+  out.finish_assignment();  // alpha was validated at construction: cannot throw
 }
 
 // --- view classification -----------------------------------------------------------------------------
@@ -280,6 +295,13 @@ Bingham ViewClassificationModel::view_component(const Quaternion& camera, std::s
 
 BinghamMixture ViewClassificationModel::measurement_mixture(const Quaternion& camera,
                                                             std::span<const double> probabilities) const {
+  BinghamMixture out;
+  measurement_mixture(camera, probabilities, out);
+  return out;
+}
+
+void ViewClassificationModel::measurement_mixture(const Quaternion& camera, std::span<const double> probabilities,
+                                                  BinghamMixture& out) const {
   const Quaternion cam = checked_unit(camera, "ViewClassificationModel", "camera orientation");
   if (probabilities.size() != direction_count())
     throw std::invalid_argument("ViewClassificationModel: " + std::to_string(probabilities.size()) +
@@ -287,14 +309,10 @@ BinghamMixture ViewClassificationModel::measurement_mixture(const Quaternion& ca
                                 " training directions (expected one per direction)");
   if (const std::string e = check_weights(probabilities, "probabilities"); !e.empty())
     throw std::invalid_argument("ViewClassificationModel: " + e);
-  std::vector<double> weights;
-  std::vector<Bingham> components;
-  for (std::size_t i = 0; i < probabilities.size(); ++i) {
-    if (probabilities[i] == 0) continue;
-    weights.push_back(probabilities[i]);
-    components.push_back(view_component(cam, i));
-  }
-  return BinghamMixture::from_unnormalized(std::move(weights), std::move(components));
+  out.clear_for_assignment();
+  for (std::size_t i = 0; i < probabilities.size(); ++i)
+    if (probabilities[i] != 0) out.append(probabilities[i], view_component(cam, i));
+  out.finish_assignment();  // probabilities checked above: cannot throw
 }
 
 }  // namespace bmm

@@ -93,6 +93,32 @@ void BinghamMixture::assign_log_weights(std::span<const double> log_weights, std
   build_coefficients();
 }
 
+void BinghamMixture::clear_for_assignment() {
+  weights_.clear();
+  log_weights_.clear();
+  components_.clear();
+  coefficients_float_.clear();
+  coefficients_double_.clear();
+}
+
+void BinghamMixture::append(double unnormalized_weight, const Bingham& component) {
+  weights_.push_back(unnormalized_weight);
+  components_.push_back(component);
+}
+
+void BinghamMixture::finish_assignment() {
+  try {
+    check_sizes(weights_.size(), components_.size());
+    const double sum = checked_sum(weights_);
+    if (!(sum > 0)) throw std::invalid_argument("BinghamMixture: the weights sum to zero");
+    for (double& w : weights_) w /= sum;
+  } catch (...) {
+    clear_for_assignment();
+    throw;
+  }
+  build_coefficients();
+}
+
 void BinghamMixture::reserve(std::size_t n) {
   weights_.reserve(n);
   log_weights_.reserve(n);

@@ -71,6 +71,9 @@ class GaussianMeasurementModel {
   /// p_G(z | q) as a mixture over q: alpha1 B(q; K, V* o z) + alpha2 B_uni; its mode is q = z.
   /// `z` is the measured object orientation, unit within kUnitNormTolerance (checked; normalized).
   BinghamMixture measurement_mixture(const Quaternion& z) const;
+  /// The same into `out`, reusing its storage: no heap allocation once `out` has held
+  /// component_count() components (for control loops). Invalid input throws before `out` is touched.
+  void measurement_mixture(const Quaternion& z, BinghamMixture& out) const;
 
  private:
   GaussianModelOptions options_;
@@ -123,6 +126,9 @@ class SymmetricMeasurementModel {
   /// p_S(z | q) as a mixture over q, components in the group's order then the uniform one.
   /// `z` unit within kUnitNormTolerance (checked; normalized).
   BinghamMixture measurement_mixture(const Quaternion& z) const;
+  /// The same into `out`, reusing its storage (no heap allocation once `out` has held
+  /// component_count() components). Invalid input throws before `out` is touched.
+  void measurement_mixture(const Quaternion& z, BinghamMixture& out) const;
 
  private:
   SymmetricModelOptions options_;
@@ -186,6 +192,9 @@ class ViewClassificationModel {
   /// the sum); std::invalid_argument otherwise. Directions with probability exactly 0 are left out of
   /// the mixture: they add nothing to the density and would cost N products per component in M+R.
   BinghamMixture measurement_mixture(const Quaternion& camera, std::span<const double> probabilities) const;
+  /// The same into `out`, reusing its storage (no heap allocation once `out` has held
+  /// component_count() components). Invalid input throws before `out` is touched.
+  void measurement_mixture(const Quaternion& camera, std::span<const double> probabilities, BinghamMixture& out) const;
 
  private:
   ViewModelOptions options_;

@@ -52,6 +52,15 @@ class BinghamMixture {
   /// Storage for n components, so later assignments of up to n do not allocate.
   void reserve(std::size_t n);
 
+  /// Component-by-component in-place assignment, for producers that make their components one at a
+  /// time and must not allocate (the measurement models' in-place forms): clear_for_assignment(),
+  /// then append(weight, component) for each, then finish_assignment(), which validates and
+  /// normalizes the weights as assign_unnormalized does. Between the calls the mixture is not a
+  /// density (do not evaluate it); if finish_assignment() throws, the mixture is left empty.
+  void clear_for_assignment();
+  void append(double unnormalized_weight, const Bingham& component);
+  void finish_assignment();
+
   std::size_t size() const { return components_.size(); }
   bool empty() const { return components_.empty(); }
   std::span<const double> weights() const { return weights_; }
