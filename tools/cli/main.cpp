@@ -2,10 +2,12 @@
 // standard output; every failure is ONE line "bmm[ <cmd>]: error: ..." on standard error, exit 2.
 #include "common.hpp"
 
+#include <cstddef>
 #include <exception>
 #include <iostream>
 #include <new>
 #include <stdexcept>
+#include <string>
 
 #ifndef BMM_VERSION
 #error "BMM_VERSION comes from tools/CMakeLists.txt (the project() version)"
@@ -24,9 +26,15 @@ std::string subcommand_name(int argc, char** argv, const bmm::cli::Commands& com
 }
 
 int report(const std::string& command, std::string message) {
-  // One line, whatever the message: CLI11 and the library may put newlines in theirs.
-  for (char& ch : message)
-    if (ch == '\n' || ch == '\r') ch = ' ';
+  // One printable line, whatever the message: CLI11 and the library may put newlines in theirs, and
+  // a control byte quoted from a binary file must not reach the terminal (readers escape what they
+  // quote; this is the net under them). Long messages are cut.
+  for (char& ch : message) {
+    if (ch == '\n' || ch == '\r' || ch == '\t') ch = ' ';
+    else if (static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f) ch = '?';
+  }
+  constexpr std::size_t kMaxMessage = 1000;
+  if (message.size() > kMaxMessage) message = message.substr(0, kMaxMessage) + "...";
   std::cerr << (command.empty() ? "bmm" : "bmm " + command) << ": error: " << message << '\n';
   return kExitError;
 }
@@ -52,6 +60,7 @@ int main(int argc, char** argv) {
   bmm::cli::add_fit_command(app, commands);
   bmm::cli::add_distribution_commands(app, commands);
   bmm::cli::add_fuse_command(app, commands);
+  bmm::cli::add_synth_command(app, commands);
 
   const std::string command = subcommand_name(argc, argv, commands);
   std::string names;
