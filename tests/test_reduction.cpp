@@ -155,7 +155,9 @@ TEST_CASE("the greedy order: each merge is the cheapest pair, and the incrementa
   RunnallsReducer reducer;
   const BinghamMixture direct = reducer.reduce(input, 4);
   CHECK(reducer.summary().merges == 8);
-  CHECK(reducer.summary().cost_evaluations == 12 * 11 / 2 + (10 + 9 + 8 + 7 + 6 + 5 + 4));
+  // Lazy evaluation: at least the merged pairs, at most what the full table would compute.
+  CHECK(reducer.summary().cost_evaluations >= 8);
+  CHECK(reducer.summary().cost_evaluations <= 12 * 11 / 2 + (10 + 9 + 8 + 7 + 6 + 5 + 4));
 
   // One merge per call, each from a fresh cost table, each checked against a brute-force search.
   BinghamMixture m = input;

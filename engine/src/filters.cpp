@@ -7,6 +7,7 @@
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
+#include <algorithm>
 #include <chrono>
 #include <stdexcept>
 
@@ -151,11 +152,20 @@ const StepSummary& MultiplyReduceFilter::step(const BinghamMixture& measurement)
   const auto t_step = Clock::now();
   arena_->execute([&] {
     auto t0 = Clock::now();
+    // Storage for the largest product a measurement of this size can give (n_max x M), reserved
+    // when a measurement is larger than any before: the first step pays, later ones never allocate.
+    const std::size_t largest = std::max(options_.n_max, posterior_.size()) * measurement.size();
+    if (largest > reserved_product_) {
+      multiplier_.reserve(largest);
+      product_.reserve(largest);
+      reducer_->reserve(largest);
+      reserved_product_ = largest;
+    }
     multiplier_.multiply(posterior_, measurement, product_);
     s.product_seconds = since(t0);
     s.components_before_reduction = product_.size();
     t0 = Clock::now();
-    posterior_ = reducer_->reduce(product_, options_.n_max);
+    reducer_->reduce(product_, options_.n_max, posterior_);
     s.reduction_seconds = since(t0);
   });
   s.components = posterior_.size();

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <numeric>
 #include <stdexcept>
 #include <string>
@@ -27,23 +28,128 @@ Eigen::Matrix4d merged_scatter(double w_a, const Eigen::Matrix4d& S_a, double w_
   return 0.5 * (S + S.transpose());
 }
 
+/// Eigenvalues of a symmetric 4 x 4 matrix, ascending: cyclic Jacobi (~5 sweeps). Faster than
+/// Eigen's tridiagonal QR at this size (see bench/README.md), and accurate to a few ulps of each eigenvalue for the positive
+/// semi-definite scatters (a rotation is skipped only when a_pq^2 <= eps^2 |a_pp a_qq|, the
+/// criterion under which Jacobi keeps small eigenvalues to high relative accuracy).
+Eigen::Vector4d symmetric_eigenvalues(const Eigen::Matrix4d& M) {
+  double a[4][4];
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) a[i][j] = M(i, j);
+  constexpr double eps2 = 1e-32;
+  // Each sweep visits the six pairs as three pairs of disjoint rotations, which do not depend on
+  // each other: their divisions and square roots overlap.
+  constexpr int order[6][2] = {{0, 1}, {2, 3}, {0, 2}, {1, 3}, {0, 3}, {1, 2}};
+  for (int sweep = 0; sweep < 20; ++sweep) {
+    bool rotated = false;
+    for (const auto& pq : order) {
+      const int p = pq[0], q = pq[1];
+      const double apq = a[p][q];
+      if (apq == 0 || apq * apq <= eps2 * std::abs(a[p][p] * a[q][q])) continue;
+      rotated = true;
+      const double theta = (a[q][q] - a[p][p]) / (2 * apq);
+      const double t = (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1));
+      const double c = 1 / std::sqrt(t * t + 1), s = t * c;
+      a[p][p] -= t * apq;
+      a[q][q] += t * apq;
+      a[p][q] = a[q][p] = 0;
+      for (int r = 0; r < 4; ++r) {
+        if (r == p || r == q) continue;
+        const double arp = a[r][p], arq = a[r][q];
+        a[r][p] = a[p][r] = c * arp - s * arq;
+        a[r][q] = a[q][r] = s * arp + c * arq;
+      }
+    }
+    if (!rotated) break;
+  }
+  Eigen::Vector4d e(a[0][0], a[1][1], a[2][2], a[3][3]);
+  std::sort(e.data(), e.data() + 4);
+  return e;
+}
+
+struct PairCost {
+  double cost = 0;
+  bool clamped = false;  // the fit ended at min_kappa: Gibbs' bound phi >= G may be loose
+};
+
 /// Runnalls' cost (eq. 14) from the components' scatters and entropies:
 ///   w_a (phi - H_a) + w_b (phi - H_b),  phi = log F(K_ab) - sum_k k_ab,k m_ab,k,
 /// K_ab the concentrations fitted to the eigenvalues m_ab of the merged scatter. Written as two
 /// weighted differences rather than (w_a + w_b) phi - w_a H_a - w_b H_b so that a component of tiny
 /// weight contributes a tiny cost instead of the rounding error of a large difference.
-double pair_cost(double w_a, const Eigen::Matrix4d& S_a, double H_a, double w_b, const Eigen::Matrix4d& S_b,
-                 double H_b, const FitOptions& fit) {
-  if (!(w_a + w_b > 0)) return 0;  // two zero weights: nothing to lose (zero weights are removed first)
+PairCost pair_cost_detail(double w_a, const Eigen::Matrix4d& S_a, double H_a, double w_b, const Eigen::Matrix4d& S_b,
+                          double H_b, const FitOptions& fit) {
+  if (!(w_a + w_b > 0)) return {};  // two zero weights: nothing to lose (zero weights are removed first)
   const Eigen::Matrix4d S = merged_scatter(w_a, S_a, w_b, S_b);
   // The same eigenvalue normalization as fit_bingham: clamp rounding negatives, unit sum.
-  Eigen::Vector4d m = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(S, Eigen::EigenvaluesOnly).eigenvalues();
+  Eigen::Vector4d m = symmetric_eigenvalues(S);
   m = m.cwiseMax(0.0);
   m /= m.sum();
   const Eigen::Vector3d k = fit_concentrations(m.head<3>(), fit);
   const double phi = log_normalizer(k) - k.dot(m.head<3>());
   const double cost = w_a * (phi - H_a) + w_b * (phi - H_b);
-  return cost > 0 ? cost : 0.0;  // KL >= 0: a negative value is rounding
+  return {cost > 0 ? cost : 0.0, k.minCoeff() <= fit.min_kappa};  // KL >= 0: a negative value is rounding
+}
+
+double pair_cost(double w_a, const Eigen::Matrix4d& S_a, double H_a, double w_b, const Eigen::Matrix4d& S_b,
+                 double H_b, const FitOptions& fit) {
+  return pair_cost_detail(w_a, S_a, H_a, w_b, S_b, H_b, fit).cost;
+}
+
+/// One side of a pair, as the bounds need it.
+struct ComponentView {
+  double w;
+  const Eigen::Matrix4d& S;  // scatter
+  const Eigen::Matrix4d& A;  // parameter matrix
+  const Eigen::Vector4d& mode;
+  double log_F;
+};
+
+/// The curvature lower bound of the header: W pi (1 - pi) |D|^4 / (2 tr(N^T N S(tbar))), with
+/// E = D, u near the top eigenvector of S(tbar) (one power step from the heavier mode; any unit u is
+/// valid), c = u^T D u and N = (D - c I) + u (Mu)^T - (Mu) u^T (so N u = 0 and x^T N x = x^T D x - c).
+double curvature_bound(const ComponentView& i, const ComponentView& j) {
+  const double W = i.w + j.w;
+  if (!(W > 0)) return 0;
+  const double pi = i.w / W;
+  const double pq = (i.w / W) * (j.w / W);  // pi (1 - pi) without cancellation
+  const Eigen::Matrix4d D = i.S - j.S;
+  const double d2 = D.squaredNorm();
+  if (!(d2 > 0)) return 0;
+  const double tbar = (1 + pi) / 3;
+  const Eigen::Matrix4d Sb = (1 - tbar) * j.S + tbar * i.S;
+  Eigen::Vector4d u = i.w >= j.w ? i.mode : j.mode;
+  for (int it = 0; it < 1; ++it) {
+    const Eigen::Vector4d v = Sb * u;
+    const double norm = v.norm();
+    if (!(norm > 0)) break;
+    u = v / norm;
+  }
+  const Eigen::Vector4d Du = D * u;
+  const double c = u.dot(Du);
+  const Eigen::Vector4d Mu = Du - c * u;
+  Eigen::Matrix4d N = D + u * Mu.transpose() - Mu * u.transpose();
+  N.diagonal().array() -= c;
+  const double v = (N * Sb).cwiseProduct(N).sum();  // tr(N S N^T)
+  if (!(v > 0)) return 0;
+  const double bound = W * pq * 0.5 * d2 * d2 / v;
+  return std::isfinite(bound) ? bound : 0.0;
+}
+
+/// The Jensen-Shannon lower bound of the header: W [h(pi) - 2 ln 2 sqrt(pi (1 - pi)) BC].
+double jensen_shannon_bound(const ComponentView& i, const ComponentView& j) {
+  const double W = i.w + j.w;
+  if (!(W > 0)) return 0;
+  const double p = i.w / W, q = j.w / W;
+  const double h = (p > 0 ? -p * std::log(p) : 0.0) + (q > 0 ? -q * std::log(q) : 0.0);
+  const Eigen::Vector4d e = symmetric_eigenvalues(0.5 * (i.A + j.A));
+  Eigen::Vector3d k = e.head<3>().array() - e[3];
+  // Clamping up only raises F, hence BC: the bound stays valid.
+  for (int r = 0; r < 3; ++r) k[r] = std::clamp(k[r], kMinConcentration, 0.0);
+  const double log_bc = e[3] + log_normalizer(k) - 0.5 * (i.log_F + j.log_F);
+  const double bc = std::min(1.0, std::exp(log_bc));
+  const double bound = W * (h - 2 * std::numbers::ln2 * std::sqrt(p * q) * bc);
+  return std::isfinite(bound) ? bound : 0.0;
 }
 
 void check_merge_weights(double w_i, double w_j) {
@@ -57,17 +163,20 @@ void throw_if_invalid(const std::string& error) {
   if (!error.empty()) throw std::invalid_argument(error);
 }
 
-/// Every input component kept, in order: the "nothing to do" result.
-BinghamMixture unchanged(const BinghamMixture& mixture, std::span<std::uint32_t> assignment) {
+/// Every input component kept, in order: the "nothing to do" result (a plain copy, bit for bit;
+/// it reuses out's storage once that has held as many components).
+void unchanged(const BinghamMixture& mixture, std::span<std::uint32_t> assignment, BinghamMixture& out) {
   std::iota(assignment.begin(), assignment.end(), std::uint32_t{0});
-  return mixture;
+  out = mixture;
 }
 
 }  // namespace
 
 // --- The interface ---------------------------------------------------------------------------------
 
-BinghamMixture MixtureReducer::reduce(const BinghamMixture& mixture, std::size_t n_max) {
+void MixtureReducer::reduce(const BinghamMixture& mixture, std::size_t n_max, BinghamMixture& out) {
+  if (&out == &mixture)
+    throw std::invalid_argument(std::string(name()) + " reduce: the output mixture is the input; expected a different object");
   if (mixture.empty()) throw std::invalid_argument(std::string(name()) + " reduce: the mixture has no components");
   if (n_max == 0) throw std::invalid_argument(std::string(name()) + " reduce: n_max = 0; expected at least 1 component");
   if (mixture.size() >= kRemoved)
@@ -77,10 +186,17 @@ BinghamMixture MixtureReducer::reduce(const BinghamMixture& mixture, std::size_t
   summary_.reducer = name();
   summary_.input_components = mixture.size();
   assignment_.assign(mixture.size(), kRemoved);
-  BinghamMixture out = reduce_components(mixture, n_max, summary_, assignment_);
+  reduce_components(mixture, n_max, summary_, assignment_, out);
   summary_.output_components = out.size();
+}
+
+BinghamMixture MixtureReducer::reduce(const BinghamMixture& mixture, std::size_t n_max) {
+  BinghamMixture out;
+  reduce(mixture, n_max, out);
   return out;
 }
+
+void MixtureReducer::reserve(std::size_t max_components) { assignment_.reserve(max_components); }
 
 // --- Runnalls --------------------------------------------------------------------------------------
 
@@ -96,6 +212,21 @@ double merge_cost(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j
   return pair_cost(w_i, b_i.scatter(), b_i.entropy(), w_j, b_j.scatter(), b_j.entropy(), fit);
 }
 
+namespace detail {
+// For the tests (declared there): the bounds of the header on two weighted Binghams.
+double runnalls_curvature_bound(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j) {
+  const Eigen::Matrix4d S_i = b_i.scatter(), S_j = b_j.scatter(), A_i = b_i.parameter_matrix(), A_j = b_j.parameter_matrix();
+  const Eigen::Vector4d u_i = b_i.mode(), u_j = b_j.mode();
+  return curvature_bound({w_i, S_i, A_i, u_i, b_i.log_normalizer()}, {w_j, S_j, A_j, u_j, b_j.log_normalizer()});
+}
+double runnalls_jensen_shannon_bound(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j) {
+  const Eigen::Matrix4d S_i = b_i.scatter(), S_j = b_j.scatter(), A_i = b_i.parameter_matrix(), A_j = b_j.parameter_matrix();
+  const Eigen::Vector4d u_i = b_i.mode(), u_j = b_j.mode();
+  return jensen_shannon_bound({w_i, S_i, A_i, u_i, b_i.log_normalizer()}, {w_j, S_j, A_j, u_j, b_j.log_normalizer()});
+}
+Eigen::Vector4d symmetric_eigenvalues_4x4(const Eigen::Matrix4d& M) { return symmetric_eigenvalues(M); }
+}  // namespace detail
+
 std::string RunnallsOptions::validate() const {
   if (!(std::isfinite(negligible_weight) && negligible_weight >= 0 && negligible_weight < 1))
     return "RunnallsOptions.negligible_weight = " + format_number(negligible_weight) + " must be in [0, 1)";
@@ -105,31 +236,119 @@ std::string RunnallsOptions::validate() const {
 }
 
 /// Per slot (the participating input components in input order; a merge keeps the lower slot of the
-/// pair): the current weight, scatter, entropy and Bingham, the live slots, and each slot's cheapest
-/// live partner. The cost table holds cost(s, t) at s * n + t and t * n + s for live s != t: memory
-/// and the first pass are O(n^2) in the participants.
+/// pair): the current weight, scatter, parameter matrix, mode, log F, entropy, |k1| and Bingham.
+/// Per pair: the key (a lower bound, or the exact cost) in a full symmetric n x n table (rows are
+/// scanned; dead slots and the diagonal hold +inf), and, at s * n + t for s < t, the key's level and
+/// the lower bound the merge rule may use. Each row keeps its least partner in the full greedy's
+/// order (key, lower slot, higher slot), so the least key overall is a scan of n rows.
 struct RunnallsReducer::Workspace {
+  /// What a pair's key is: only the merge rule's bound (0), also its curvature bound (1), also its
+  /// Jensen-Shannon bound (2), the exact cost (3).
+  static constexpr std::uint8_t kExact = 3;
+  /// Pairs refined together (TBB-parallel).
+  static constexpr std::size_t kBatch = 16;
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+
   std::size_t n = 0;
-  std::vector<double> weight;
-  std::vector<Eigen::Matrix4d> scatter;
-  std::vector<double> entropy;
+  std::vector<double> weight, entropy, log_F, kmax;
+  std::vector<Eigen::Matrix4d> scatter, parameter;
+  std::vector<Eigen::Vector4d> mode;
   std::vector<Bingham> component;
   std::vector<std::uint32_t> live;  // live slots, ascending
-  std::vector<std::uint32_t> best;
-  std::vector<double> cost;
+  std::vector<double> key;          // full table
+  std::vector<double> lower;        // upper triangle
+  std::vector<std::uint8_t> level;  // upper triangle
+  std::vector<std::uint32_t> best;  // per row: the least partner
+  struct Job {
+    std::uint32_t a, b;
+    std::uint32_t exact = 0, bounds = 0;  // evaluations done
+  };
+  struct Candidate {
+    double key;
+    std::uint32_t a, b;
+  };
+  std::vector<Job> batch;
+  std::vector<Candidate> candidates;
+  std::vector<double> fresh;
+  std::vector<std::uint32_t> scratch;
+  std::vector<double> out_weights;
+  std::vector<Bingham> out_components;
 
-  double& at(std::uint32_t s, std::uint32_t t) { return cost[static_cast<std::size_t>(s) * n + t]; }
-
-  /// Cheapest live partner of s; ties go to the lower slot.
+  std::size_t at(std::uint32_t s, std::uint32_t t) const {
+    return s < t ? static_cast<std::size_t>(s) * n + t : static_cast<std::size_t>(t) * n + s;
+  }
+  double& full(std::uint32_t s, std::uint32_t t) { return key[static_cast<std::size_t>(s) * n + t]; }
+  static bool before(const Candidate& x, const Candidate& y) {
+    if (x.key != y.key) return x.key < y.key;
+    return x.a != y.a ? x.a < y.a : x.b < y.b;
+  }
+  Candidate row_min(std::uint32_t s) const {
+    const std::uint32_t t = best[s];
+    return {key[static_cast<std::size_t>(s) * n + t], std::min(s, t), std::max(s, t)};
+  }
+  /// The least partner of s: the least key, and among equal keys the lowest t (which is also the
+  /// least pair (min, max) of the row).
   void rescan(std::uint32_t s) {
+    const double* row = key.data() + static_cast<std::size_t>(s) * n;
+    // Eight independent minima (one dependency chain would cost 4 cycles per entry); the keys are
+    // never NaN, so the order of the min operations does not matter.
+    double lane[8] = {kInf, kInf, kInf, kInf, kInf, kInf, kInf, kInf};
+    std::size_t t0 = 0;
+    for (; t0 + 8 <= n; t0 += 8)
+      for (int j = 0; j < 8; ++j) lane[j] = lane[j] < row[t0 + j] ? lane[j] : row[t0 + j];
+    for (; t0 < n; ++t0) lane[0] = lane[0] < row[t0] ? lane[0] : row[t0];
+    double low = lane[0];
+    for (int j = 1; j < 8; ++j) low = low < lane[j] ? low : lane[j];
     std::uint32_t arg = s;
-    double low = std::numeric_limits<double>::infinity();
-    for (const std::uint32_t t : live) {
-      if (t == s) continue;
-      const double c = at(s, t);
-      if (c < low) low = c, arg = t;
-    }
+    for (std::size_t t = 0; t < n; ++t)
+      if (row[t] == low) {
+        arg = static_cast<std::uint32_t>(t);
+        break;
+      }
     best[s] = arg;
+  }
+  /// Pair (s, t)'s key changed (both table entries already set): keeps best[s] right.
+  void changed(std::uint32_t s, std::uint32_t t) {
+    if (best[s] == t) {
+      rescan(s);
+    } else {
+      const Candidate now = row_min(s), with_t{full(s, t), std::min(s, t), std::max(s, t)};
+      if (before(with_t, now)) best[s] = t;
+    }
+  }
+  void set_key(std::uint32_t s, std::uint32_t t, double k) { full(s, t) = full(t, s) = k; }
+
+  ComponentView view(std::uint32_t s) const { return {weight[s], scatter[s], parameter[s], mode[s], log_F[s]}; }
+  /// What the bounds of pair (s, t) are lowered by (see the header).
+  double margin(std::uint32_t s, std::uint32_t t) const {
+    return (weight[s] + weight[t]) *
+           (1e-8 * (1 + std::abs(entropy[s]) + std::abs(entropy[t])) + 1e-13 * (kmax[s] + kmax[t]));
+  }
+  void set_slot(std::uint32_t s, double w, const Bingham& b) {
+    weight[s] = w;
+    component[s] = b;
+    scatter[s] = b.scatter();
+    parameter[s] = b.parameter_matrix();
+    mode[s] = b.mode();
+    log_F[s] = b.log_normalizer();
+    entropy[s] = b.entropy();
+    kmax[s] = -b.kappa()[0];
+  }
+  void reserve(std::size_t m) {
+    for (auto* v : {&weight, &entropy, &log_F, &kmax, &out_weights, &fresh}) v->reserve(m);
+    scatter.reserve(m);
+    parameter.reserve(m);
+    mode.reserve(m);
+    component.reserve(m);
+    out_components.reserve(m);
+    live.reserve(m);
+    best.reserve(m);
+    scratch.reserve(m);
+    candidates.reserve(m);
+    key.reserve(m * m);
+    lower.reserve(m * m);
+    level.reserve(m * m);
+    batch.reserve(kBatch);
   }
 };
 
@@ -141,9 +360,14 @@ RunnallsReducer::~RunnallsReducer() = default;
 RunnallsReducer::RunnallsReducer(RunnallsReducer&&) noexcept = default;
 RunnallsReducer& RunnallsReducer::operator=(RunnallsReducer&&) noexcept = default;
 
-BinghamMixture RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size_t n_max,
-                                                  ReductionSummary& summary, std::span<std::uint32_t> assignment) {
-  if (mixture.size() <= n_max) return unchanged(mixture, assignment);
+void RunnallsReducer::reserve(std::size_t max_components) {
+  MixtureReducer::reserve(max_components);
+  work_->reserve(max_components);
+}
+
+void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size_t n_max, ReductionSummary& summary,
+                                        std::span<std::uint32_t> assignment, BinghamMixture& out) {
+  if (mixture.size() <= n_max) return unchanged(mixture, assignment, out);
   Workspace& w = *work_;
 
   // The inputs that take part (ascending): weight > 0 (a zero weight is removed exactly, without a
@@ -161,7 +385,7 @@ BinghamMixture RunnallsReducer::reduce_components(const BinghamMixture& mixture,
   }
   if (inputs.size() > n_max && options_.negligible_weight > 0) {
     const double floor = options_.negligible_weight * *std::max_element(mixture.weights().begin(), mixture.weights().end());
-    std::vector<std::uint32_t>& light = w.best;  // scratch
+    std::vector<std::uint32_t>& light = w.scratch;
     light.clear();
     for (const std::uint32_t l : inputs)
       if (mixture.weight(l) < floor) light.push_back(l);
@@ -177,109 +401,183 @@ BinghamMixture RunnallsReducer::reduce_components(const BinghamMixture& mixture,
     std::erase_if(inputs, [&](std::uint32_t l) { return assignment[l] == kRemoved; });
   }
 
-  // Slots 0 .. n - 1 hold the participants in input order, so the cost table is n x n.
+  // Slots 0 .. n - 1 hold the participants in input order.
   const std::size_t n = inputs.size();
+  w.reserve(n);
   w.n = n;
-  w.weight.resize(n);
+  for (auto* v : {&w.weight, &w.entropy, &w.log_F, &w.kmax}) v->resize(n);
   w.scatter.resize(n);
-  w.entropy.resize(n);
-  w.component.clear();
+  w.parameter.resize(n);
+  w.mode.resize(n);
+  w.component.resize(n);
   for (std::uint32_t s = 0; s < n; ++s) {
     const std::uint32_t l = inputs[s];
-    w.weight[s] = mixture.weight(l);
-    w.component.push_back(mixture.component(l));
-    w.scatter[s] = w.component[s].scatter();
-    w.entropy[s] = w.component[s].entropy();
+    w.set_slot(s, mixture.weight(l), mixture.component(l));
     assignment[l] = s;  // a slot, mapped to an output index at the end
   }
   std::iota(w.live.begin(), w.live.end(), std::uint32_t{0});  // w.live is `inputs`: n entries
-  w.best.assign(n, 0);
 
   const FitOptions& fit = options_.fit;
-  auto cost_of = [&](std::uint32_t s, std::uint32_t t) {
-    return pair_cost(w.weight[s], w.scatter[s], w.entropy[s], w.weight[t], w.scatter[t], w.entropy[t], fit);
-  };
-
   if (w.live.size() > n_max) {
-    // All pair costs, once. Row r of the live list against the rows after it; rows have different
-    // lengths, so one row per task and let the scheduler balance. Each entry is computed alone,
-    // so the table does not depend on the thread count.
-    w.cost.resize(n * n);
-    const std::size_t L = w.live.size();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, L, 1), [&](const tbb::blocked_range<std::size_t>& rows) {
-      for (std::size_t r = rows.begin(); r != rows.end(); ++r) {
-        const std::uint32_t s = w.live[r];
-        for (std::size_t c = r + 1; c < L; ++c) {
-          const std::uint32_t t = w.live[c];
-          w.at(s, t) = w.at(t, s) = cost_of(s, t);
+    // The curvature bound of every pair, once (TBB-parallel over rows; each entry alone, so the
+    // table does not depend on the thread count), then each row's least partner.
+    w.key.resize(n * n);
+    w.lower.resize(n * n);
+    w.level.assign(n * n, 1);
+    w.best.resize(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1), [&](const tbb::blocked_range<std::size_t>& rows) {
+      for (std::size_t s = rows.begin(); s != rows.end(); ++s) {
+        w.key[s * n + s] = Workspace::kInf;
+        for (std::size_t t = s + 1; t < n; ++t) {
+          const auto a = static_cast<std::uint32_t>(s), b = static_cast<std::uint32_t>(t);
+          const double bound = std::max(0.0, curvature_bound(w.view(a), w.view(b)) - w.margin(a, b));
+          w.key[s * n + t] = w.key[t * n + s] = w.lower[s * n + t] = bound;
         }
       }
     });
-    summary.cost_evaluations += L * (L - 1) / 2;
-    for (const std::uint32_t s : w.live) w.rescan(s);
+    summary.bound_evaluations += n * (n - 1) / 2;
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, static_cast<std::uint32_t>(n), 16),
+                      [&](const tbb::blocked_range<std::uint32_t>& rows) {
+                        for (std::uint32_t s = rows.begin(); s != rows.end(); ++s) w.rescan(s);
+                      });
   }
 
   while (w.live.size() > n_max) {
-    // The cheapest pair: the least row minimum, ties to the lower slot (sequential, deterministic).
-    std::uint32_t s_min = w.live.front();
-    for (const std::uint32_t s : w.live)
-      if (w.at(s, w.best[s]) < w.at(s_min, w.best[s_min])) s_min = s;
-    const std::uint32_t a = std::min(s_min, w.best[s_min]);
-    const std::uint32_t b = std::max(s_min, w.best[s_min]);
-    const double c = w.at(a, b);
+    // The rows' least pairs in the full greedy's order (each pair once). If the first is an exact
+    // cost it is no larger than any key, hence than any cost: the next merge. Otherwise refine the
+    // bounds that come before the first exact cost (at most kBatch, in parallel) and look again.
+    w.candidates.clear();
+    for (const std::uint32_t s : w.live) {
+      const Workspace::Candidate c = w.row_min(s);
+      const std::uint32_t other = c.a == s ? c.b : c.a;
+      if (c.a == s || w.best[other] != s) w.candidates.push_back(c);  // listed by its lower slot's row when both agree
+    }
+    const std::size_t head = std::min(w.candidates.size(), 2 * Workspace::kBatch);
+    if (head < w.candidates.size())
+      std::nth_element(w.candidates.begin(), w.candidates.begin() + head, w.candidates.end(), Workspace::before);
+    std::sort(w.candidates.begin(), w.candidates.begin() + head, Workspace::before);
+    w.batch.clear();
+    std::size_t k_next = 0;  // the first candidate not refined: refining a pair past it is enough
+    for (; k_next < head && w.batch.size() < Workspace::kBatch; ++k_next) {
+      const Workspace::Candidate& c = w.candidates[k_next];
+      if (w.level[w.at(c.a, c.b)] == Workspace::kExact) break;
+      w.batch.push_back({c.a, c.b, 0, 0});
+    }
+    const Workspace::Candidate threshold =
+        k_next < w.candidates.size() ? w.candidates[k_next] : Workspace::Candidate{Workspace::kInf, 0, 0};
+    if (!w.batch.empty()) {
+      // Each pair refined to its next level (distinct pairs: no races).
+      auto refine = [&](std::size_t k) {
+        const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+        const std::size_t id = static_cast<std::size_t>(a) * n + b;
+        const std::uint8_t level = w.level[id];
+        double key;
+        if (level == 0) {
+          key = w.lower[id] = std::max(w.lower[id], curvature_bound(w.view(a), w.view(b)) - w.margin(a, b));
+        } else if (level == 1) {
+          key = w.lower[id] = std::max(w.lower[id], jensen_shannon_bound(w.view(a), w.view(b)) - w.margin(a, b));
+        } else {
+          const PairCost c = pair_cost_detail(w.weight[a], w.scatter[a], w.entropy[a], w.weight[b], w.scatter[b],
+                                              w.entropy[b], fit);
+          key = c.cost;
+          if (!c.clamped) w.lower[id] = std::max(w.lower[id], c.cost - w.margin(a, b));
+        }
+        w.set_key(a, b, key);
+        w.level[id] = static_cast<std::uint8_t>(level + 1);
+      };
+      // Refined until exact or behind `threshold` (then it would not come to the front next).
+      auto refine_all = [&](std::size_t k) {
+        const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+        do {
+          refine(k);
+          if (w.level[w.at(a, b)] == Workspace::kExact) ++w.batch[k].exact;
+          else ++w.batch[k].bounds;
+        } while (w.level[w.at(a, b)] != Workspace::kExact && !Workspace::before(threshold, {w.full(a, b), a, b}));
+      };
+      // Curvature bounds alone are too cheap (~40 ns) to be worth a parallel dispatch.
+      const bool cheap = std::all_of(w.batch.begin(), w.batch.end(),
+                                     [&](const Workspace::Job& j) { return w.level[w.at(j.a, j.b)] == 0; });
+      if (cheap || w.batch.size() == 1) {
+        for (std::size_t k = 0; k < w.batch.size(); ++k) refine_all(k);
+      } else {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, w.batch.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+          for (std::size_t k = r.begin(); k != r.end(); ++k) refine_all(k);
+        });
+      }
+      for (const Workspace::Job& job : w.batch) {
+        summary.cost_evaluations += job.exact;
+        summary.bound_evaluations += job.bounds;
+        w.changed(job.a, job.b);
+        w.changed(job.b, job.a);
+      }
+      continue;
+    }
+    const std::uint32_t a = w.candidates.front().a, b = w.candidates.front().b;  // exact: the next merge
+    const double c = w.candidates.front().key;
 
     // Merge b into a: the moment match, then the fitted Bingham's own scatter and entropy, so that
     // later costs are exact KL sums for the component the mixture actually holds.
-    w.component[a] = fit_bingham(merged_scatter(w.weight[a], w.scatter[a], w.weight[b], w.scatter[b]), fit);
-    w.weight[a] += w.weight[b];
-    w.weight[b] = 0;
-    w.scatter[a] = w.component[a].scatter();
-    w.entropy[a] = w.component[a].entropy();
+    const Bingham merged = fit_bingham(merged_scatter(w.weight[a], w.scatter[a], w.weight[b], w.scatter[b]), fit);
+    const double w_ab = w.weight[a] + w.weight[b];
     w.live.erase(std::find(w.live.begin(), w.live.end(), b));
     for (std::uint32_t& slot : assignment)
       if (slot == b) slot = a;
     ++summary.merges;
     summary.total_cost += c;
     summary.final_cost = c;
-    if (w.live.size() <= n_max) break;  // no costs needed after the last merge
-
-    // Only the costs that involve the new component change.
     const std::size_t L = w.live.size();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, L, options_.grain_size),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                        for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                          const std::uint32_t t = w.live[k];
-                          if (t == a) continue;
-                          w.at(a, t) = w.at(t, a) = t < a ? cost_of(t, a) : cost_of(a, t);
-                        }
-                      });
-    summary.cost_evaluations += L - 1;
+    if (L <= n_max) {  // no costs needed after the last merge
+      w.set_slot(a, w_ab, merged);
+      w.weight[b] = 0;
+      break;
+    }
+
+    // cost(a', t) >= max(cost(a, t), cost(b, t)) - c from the old a's and b's lower bounds, lowered
+    // by the margin.
+    w.fresh.resize(L);
+    for (std::size_t k = 0; k < L; ++k) {
+      const std::uint32_t t = w.live[k];
+      w.fresh[k] = t == a ? 0.0 : std::max(w.lower[w.at(a, t)], w.lower[w.at(b, t)]) - c;
+    }
+    w.set_slot(a, w_ab, merged);
+    w.weight[b] = 0;
+    for (std::uint32_t t = 0; t < n; ++t) w.set_key(b, t, Workspace::kInf);  // b is dead
+    // With the new pair's curvature bound (~40 ns each; computed now rather than when the pair
+    // comes to the front: refining one at a time costs two row scans per pair).
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, L, options_.grain_size), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t k = r.begin(); k != r.end(); ++k) {
+        const std::uint32_t t = w.live[k];
+        if (t == a) continue;
+        const std::size_t id = w.at(a, t);
+        const double m = w.margin(a, t);
+        const double bound = std::max({0.0, w.fresh[k] - m, curvature_bound(w.view(a), w.view(t)) - m});
+        w.lower[id] = bound;
+        w.level[id] = 1;
+        w.set_key(a, t, bound);
+      }
+    });
+    summary.bound_evaluations += L - 1;
     for (const std::uint32_t t : w.live) {
       if (t == a) continue;
-      if (w.best[t] == a || w.best[t] == b) {
-        w.rescan(t);  // its partner changed or vanished
-      } else {
-        const double now = w.at(t, w.best[t]), with_a = w.at(t, a);
-        if (with_a < now || (with_a == now && a < w.best[t])) w.best[t] = a;
-      }
+      if (w.best[t] == a || w.best[t] == b) w.rescan(t);  // its partner changed or vanished
+      else w.changed(t, a);
     }
     w.rescan(a);
   }
 
   // Live slots in ascending order become the output; assignment maps slots to output indices.
-  std::vector<double> weights;
-  std::vector<Bingham> components;
-  weights.reserve(w.live.size());
-  components.reserve(w.live.size());
-  std::vector<std::uint32_t>& index_of_slot = w.best;  // reused: best[] is no longer needed
+  w.out_weights.clear();
+  w.out_components.clear();
+  std::vector<std::uint32_t>& index_of_slot = w.scratch;
+  index_of_slot.resize(n);
   for (const std::uint32_t s : w.live) {
-    index_of_slot[s] = static_cast<std::uint32_t>(weights.size());
-    weights.push_back(w.weight[s]);
-    components.push_back(w.component[s]);
+    index_of_slot[s] = static_cast<std::uint32_t>(w.out_weights.size());
+    w.out_weights.push_back(w.weight[s]);
+    w.out_components.push_back(w.component[s]);
   }
   for (std::uint32_t& slot : assignment)
     if (slot != kRemoved) slot = index_of_slot[slot];
-  return BinghamMixture::from_unnormalized(std::move(weights), std::move(components));
+  out.assign_unnormalized(w.out_weights, w.out_components);
 }
 
 // --- Pruning ---------------------------------------------------------------------------------------
@@ -294,36 +592,43 @@ PruningReducer::PruningReducer(const PruningOptions& options) : options_(options
   throw_if_invalid(options_.validate());
 }
 
-BinghamMixture PruningReducer::reduce_components(const BinghamMixture& mixture, std::size_t n_max,
-                                                 ReductionSummary& summary, std::span<std::uint32_t> assignment) {
+void PruningReducer::reserve(std::size_t max_components) {
+  MixtureReducer::reserve(max_components);
+  order_.reserve(max_components);
+  weights_.reserve(max_components);
+  components_.reserve(max_components);
+}
+
+void PruningReducer::reduce_components(const BinghamMixture& mixture, std::size_t n_max, ReductionSummary& summary,
+                                       std::span<std::uint32_t> assignment, BinghamMixture& out) {
   const std::size_t n = mixture.size();
-  if (n <= n_max && options_.min_weight == 0) return unchanged(mixture, assignment);
+  if (n <= n_max && options_.min_weight == 0) return unchanged(mixture, assignment, out);
   order_.resize(n);
   std::iota(order_.begin(), order_.end(), std::uint32_t{0});
   // Heaviest first; equal weights keep their input order, so the result is reproducible.
-  std::stable_sort(order_.begin(), order_.end(),
-                   [&](std::uint32_t i, std::uint32_t j) { return mixture.weight(i) > mixture.weight(j); });
+  // (std::stable_sort may allocate a buffer; a sort on (weight, index) does not.)
+  std::sort(order_.begin(), order_.end(), [&](std::uint32_t i, std::uint32_t j) {
+    return mixture.weight(i) != mixture.weight(j) ? mixture.weight(i) > mixture.weight(j) : i < j;
+  });
   std::size_t keep = std::min(n, n_max);
   while (keep > 1 && !(mixture.weight(order_[keep - 1]) > 0 && mixture.weight(order_[keep - 1]) >= options_.min_weight))
     --keep;  // zero weights and those below min_weight go; the heaviest stays
   for (std::size_t r = 0; r < keep; ++r) assignment[order_[r]] = 0;  // marked; numbered below
-  std::vector<double> weights;
-  std::vector<Bingham> components;
-  weights.reserve(keep);
-  components.reserve(keep);
+  weights_.clear();
+  components_.clear();
   for (std::size_t l = 0; l < n; ++l) {  // the kept components in input order
     if (assignment[l] == kRemoved) {
       summary.removed_weight += mixture.weight(l);
       continue;
     }
-    assignment[l] = static_cast<std::uint32_t>(weights.size());
-    weights.push_back(mixture.weight(l));
-    components.push_back(mixture.component(l));
+    assignment[l] = static_cast<std::uint32_t>(weights_.size());
+    weights_.push_back(mixture.weight(l));
+    components_.push_back(mixture.component(l));
   }
   summary.removed = n - keep;
   // KL(output || input) <= -log(kept weight); log1p keeps it accurate when little is dropped.
   summary.total_cost = summary.final_cost = -std::log1p(-std::min(summary.removed_weight, 1.0));
-  return BinghamMixture::from_unnormalized(std::move(weights), std::move(components));
+  out.assign_unnormalized(weights_, components_);
 }
 
 // --- By value --------------------------------------------------------------------------------------

@@ -164,6 +164,7 @@ class MultiplyReduceFilter final : public OrientationFilter {
   std::unique_ptr<MixtureReducer> reducer_;
   MixtureMultiplier multiplier_;
   BinghamMixture product_;  // prior x measurement, before the reduction (storage reused)
+  std::size_t reserved_product_ = 0;  // components product_, multiplier_ and reducer_ have room for
   BinghamMixture posterior_;
   std::size_t steps_ = 0;
   StepSummary summary_;

@@ -18,9 +18,43 @@
 //   sum is (w_i + w_j) [log F(K_ij) - sum_k k_ij,k m_ij,k] - w_i H_i - w_j H_j, m_ij the eigenvalues
 //   of S_ij, and the bracket is H(B_ij) when the fit matches the moments. Only the eigenvalues of
 //   S_ij and the concentration solve are needed for a cost; the eigenvectors only for an actual merge.
-//   Merges repeat until at most n_max components remain. The costs of all pairs are computed once
-//   (TBB-parallel); after a merge only the costs that involve the new component are (n - 2 solves),
-//   and each row of the cost table keeps its cheapest partner, so finding the next pair scans n rows.
+//   Merges repeat until at most n_max components remain.
+//
+//   Lazy evaluation (the result is that of the full greedy, which evaluates every pair): each live
+//   pair carries a key that is a lower bound on its cost until the exact cost is computed; each row
+//   of the n x n key table keeps its least partner, so the least pair in the order (key, lower slot,
+//   higher slot) is a scan of n rows; a bound in front is refined (to the next bound, then to the
+//   exact cost); an exact cost in front is no larger than any other key, hence than any other cost,
+//   and the tie order is the full greedy's: that pair is merged. Why the bounds hold: with G(S) the maximum entropy over densities on S^3 of scatter S
+//   (concave in S; a Bingham's entropy is G of its own scatter) and phi >= G(S_ij) (Gibbs' inequality,
+//   for any K), the cost is at least W [G(S_ij) - pi G(S_i) - (1 - pi) G(S_j)] (W = w_i + w_j,
+//   pi = w_i / W), a Jensen gap of the concave g(t) = G((1 - t) S_j + t S_i). Three lower bounds:
+//   - curvature: -g''(t) = <D, Cov_t^-1 D> >= 2 <D, E> - Var_t(x^T E x) for any E, D = S_i - S_j,
+//     Cov_t the covariance of x x^T under the maximum-entropy Bingham at S(t); with E = alpha D and
+//     Var_t(x^T E x) <= tr(N^T N S(t)) (N = E - c I + J, J antisymmetric, chosen with N u = 0 for
+//     a unit u near the mode: Cauchy-Schwarz), the Green's function of [0, 1] gives
+//         cost >= W pi (1 - pi) |D|_F^4 / (2 tr(N^T N S(tbar))),   tbar = (1 + pi) / 3.
+//     ~40 ns; computed for every pair. Tight when the pair differs in its modes, loose (by ~1/|k|)
+//     when it differs only in shape.
+//   - Jensen-Shannon: G(S_ij) >= H((w_i B_i + w_j B_j) / W) (that mixture has scatter S_ij), so the
+//     cost >= W JS_pi(B_i, B_j) >= W [h(pi) - 2 ln 2 sqrt(pi (1 - pi)) BC], h the binary entropy and
+//     BC = Int sqrt(B_i B_j) = F((A_i + A_j) / 2) / sqrt(F_i F_j) (binary entropy <= 2 ln 2
+//     sqrt(p (1 - p))). One eigenvalue problem and one log F, ~0.3 us: only for pairs that reach
+//     the top of the heap.
+//   - after a merge of X and Y (cost c_XY) into N, for every other Z:
+//         cost(N, Z) >= max(cost(X, Z), cost(Y, Z)) - c_XY,
+//     because the three-way cost Phi(XYZ) - Phi(X) - Phi(Y) - Phi(Z) (Phi = W G(S)) equals
+//     c_XY + cost(N, Z) and also cost(X, Z) + [a non-negative merge cost]. Free; it keeps most of
+//     the ~n costs per merge from ever being computed.
+//   Each bound is lowered by a margin W (1e-8 (1 + |H_i| + |H_j|) + 1e-13 (|k1_i| + |k1_j|)) for
+//   rounding, the fit's moment residual (the merged component's own scatter differs from S_ij by
+//   ~1e-11 relative) and Gibbs' inequality being exact only at a converged fit; an exact cost whose
+//   fit ended at min_kappa is not used in the merge bound. tests/test_reduction_lazy.cpp checks the
+//   bounds against exact costs and numeric integrals, and the result against a plain O(n^3) greedy,
+//   bit for bit. Refinements are done in batches (the first up to 16 rows' least pairs before the
+//   first exact cost), TBB-parallel; which pairs are refined depends on the keys alone, so the
+//   result and the counts do not depend on the thread count. Measured on the M+R step (28-component
+//   view measurement x 10-component prior, 280 -> 10): 1.8k exact costs instead of 78k.
 //   The merge costs telescope: their sum is sum_c W_c H(B_c) - sum_l w_l H(B_l) over the final
 //   components c and the input components l, which equals sum_l w_l KL(B_l || B_c(l)) when every B_c
 //   is the moment match of the inputs merged into it, and then bounds KL(input || output) by joint
@@ -69,8 +103,11 @@ struct ReductionSummary {
   std::size_t removed = 0;
   /// Their total weight, as a share of the input (before renormalization).
   double removed_weight = 0;
-  /// Pair costs evaluated (Runnalls: each one eigenvalue problem and one concentration solve).
+  /// Exact pair costs evaluated (Runnalls: each one eigenvalue problem and one concentration solve).
   std::size_t cost_evaluations = 0;
+  /// Runnalls: lower bounds evaluated instead (curvature bounds of every pair, Jensen-Shannon
+  /// bounds of those that reached the top; the free bounds after merges are not counted).
+  std::size_t bound_evaluations = 0;
   /// Runnalls: the sum of the merge costs, a bound on KL(input || output) (see the top of the
   /// file). Pruning: -log(kept weight), a bound on KL(output || input). 0 if nothing was done.
   double total_cost = 0;
@@ -88,9 +125,16 @@ class MixtureReducer {
 
   virtual ~MixtureReducer() = default;
 
-  /// At most n_max components approximating `mixture`; weights sum to 1. Throws
-  /// std::invalid_argument for an empty mixture, n_max = 0, or more than 2^32 - 2 components.
+  /// At most n_max components approximating `mixture`, written into `out` (its storage reused):
+  /// weights sum to 1. Throws std::invalid_argument for an empty mixture, n_max = 0, more than
+  /// 2^32 - 2 components, or `out` being `mixture`. Once the reducer and `out` have seen a mixture
+  /// of this size (or reserve() was called with it and `out` reserved it), no heap allocation.
+  void reduce(const BinghamMixture& mixture, std::size_t n_max, BinghamMixture& out);
+  /// The same, returning a new mixture (allocates it).
   BinghamMixture reduce(const BinghamMixture& mixture, std::size_t n_max);
+  /// Work space for mixtures of up to `max_components` components, so that reducing them does not
+  /// allocate (the output mixture is the caller's: BinghamMixture::reserve).
+  virtual void reserve(std::size_t max_components);
 
   /// What the last reduce() did (all zero before the first).
   const ReductionSummary& summary() const { return summary_; }
@@ -101,11 +145,11 @@ class MixtureReducer {
   virtual const char* name() const = 0;
 
  protected:
-  /// The reduction proper: `mixture` is non-empty, n_max >= 1, `assignment` has one entry per
-  /// input component, `summary` has its counts zero and reducer/input_components set.
-  virtual BinghamMixture reduce_components(const BinghamMixture& mixture, std::size_t n_max,
-                                           ReductionSummary& summary,
-                                           std::span<std::uint32_t> assignment) = 0;
+  /// The reduction proper, into `out` (not `mixture`): `mixture` is non-empty, n_max >= 1,
+  /// `assignment` has one entry per input component (all kRemoved), `summary` has its counts zero
+  /// and reducer/input_components set.
+  virtual void reduce_components(const BinghamMixture& mixture, std::size_t n_max, ReductionSummary& summary,
+                                 std::span<std::uint32_t> assignment, BinghamMixture& out) = 0;
 
  private:
   ReductionSummary summary_;
@@ -126,6 +170,15 @@ Bingham merge_components(double w_i, const Bingham& b_i, double w_j, const Bingh
 double merge_cost(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j,
                   const FitOptions& fit = {});
 
+namespace detail {
+/// The lower bounds on merge_cost(w_i, b_i, w_j, b_j) that RunnallsReducer uses (see the top of the
+/// file), before its rounding margin; exposed for the tests.
+double runnalls_curvature_bound(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j);
+double runnalls_jensen_shannon_bound(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j);
+/// Ascending eigenvalues of a symmetric 4 x 4 matrix (cyclic Jacobi), as the pair costs use them.
+Eigen::Vector4d symmetric_eigenvalues_4x4(const Eigen::Matrix4d& M);
+}  // namespace detail
+
 struct RunnallsOptions {
   /// Components lighter than this share of the heaviest are removed before merging, lightest first,
   /// as long as more than n_max components remain (never below n_max). Why: a pair cost is computed
@@ -141,8 +194,8 @@ struct RunnallsOptions {
   /// FitOptions' -1e5, so that merging peaked components (|k| > 1e5, allowed by Bingham) does not
   /// flatten them.
   FitOptions fit{.min_kappa = kMinConcentration};
-  /// Pair costs per TBB task (each costs ~5 us). >= 1.
-  std::size_t grain_size = 4;
+  /// Curvature bounds per TBB task (each ~40 ns). >= 1.
+  std::size_t grain_size = 64;
 
   /// Empty if valid, otherwise what is wrong.
   std::string validate() const;
@@ -159,11 +212,11 @@ class RunnallsReducer final : public MixtureReducer {
 
   const char* name() const override { return "runnalls"; }
   const RunnallsOptions& options() const { return options_; }
+  void reserve(std::size_t max_components) override;
 
  private:
-  BinghamMixture reduce_components(const BinghamMixture& mixture, std::size_t n_max,
-                                   ReductionSummary& summary,
-                                   std::span<std::uint32_t> assignment) override;
+  void reduce_components(const BinghamMixture& mixture, std::size_t n_max, ReductionSummary& summary,
+                         std::span<std::uint32_t> assignment, BinghamMixture& out) override;
   struct Workspace;
   RunnallsOptions options_;
   std::unique_ptr<Workspace> work_;
@@ -190,13 +243,15 @@ class PruningReducer final : public MixtureReducer {
 
   const char* name() const override { return "pruning"; }
   const PruningOptions& options() const { return options_; }
+  void reserve(std::size_t max_components) override;
 
  private:
-  BinghamMixture reduce_components(const BinghamMixture& mixture, std::size_t n_max,
-                                   ReductionSummary& summary,
-                                   std::span<std::uint32_t> assignment) override;
+  void reduce_components(const BinghamMixture& mixture, std::size_t n_max, ReductionSummary& summary,
+                         std::span<std::uint32_t> assignment, BinghamMixture& out) override;
   PruningOptions options_;
   std::vector<std::uint32_t> order_;  // reused: component indices by decreasing weight
+  std::vector<double> weights_;       // reused: the kept weights
+  std::vector<Bingham> components_;   // reused: the kept components
 };
 
 // --- Choosing one by value -----------------------------------------------------------------------
