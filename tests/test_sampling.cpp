@@ -1,6 +1,8 @@
 // Bingham sampling (models/src/sampling.cpp) and the PCG streams behind it (kernels/random.hpp).
 //
-// The references are independent of the samplers: analytic moments dlogF/dk_i from the normalizer,
+// The references are independent of the samplers: pcg-cpp's pcg32 streams and the documented
+// transforms (at K = 0 every exact candidate is accepted, so the output is rebuilt from them),
+// analytic moments dlogF/dk_i from the normalizer,
 // a numerically integrated CDF of c_a^2 + c_b^2 (the 1-D form of F, bingham-math.md), the
 // analytic acceptance rate of the Kent-Ganeiber-Mardia envelope, and the known laws of U(0,1)
 // and N(0,1). Every generator is seeded; every statistical check states its critical value.
@@ -13,15 +15,32 @@
 
 #include <Eigen/QR>
 #include <oneapi/tbb/task_arena.h>
+#include <pcg_random.hpp>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <cstdlib>
+#include <new>
 #include <cmath>
 #include <cstring>
 #include <numbers>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+// Every operator new of this test program is counted (the standard's replaceable allocation
+// functions), to check that bmm::sample allocates nothing.
+namespace {
+std::atomic<long> g_allocations{0};
+}
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace {
 
@@ -318,9 +337,14 @@ TEST_CASE("MH with thinning and no burn-in keeps the moments and counts proposal
     INFO("i=", i + 1, " sample ", e.mean, " +- ", e.standard_error, " analytic ", b.moments()[i]);
     CHECK(std::abs(e.mean - b.moments()[i]) < kSigmas * e.standard_error);
   }
+  // Each of the 50 blocks runs kSamplingLanes chains, each with its own burn-in.
   options.burn_in = 25;
   options.thinning = 1;
-  CHECK(bmm::sample(b, 7, samples.mutable_view(), options).proposals == 50 * 25 + n);
+  CHECK(bmm::sample(b, 7, samples.mutable_view(), options).proposals == 50 * bmm::kSamplingLanes * 25 + n);
+  // A block with fewer samples than lanes runs (and counts) only as many chains as samples.
+  bmm::QuaternionArray<double> few(3);
+  options.block_size = 100;
+  CHECK(bmm::sample(b, 7, few.mutable_view(), options).proposals == 3 * 25 + 3);
 }
 
 TEST_CASE("the numeric pair-marginal CDF reproduces closed forms") {
@@ -531,4 +555,160 @@ TEST_CASE("invalid options and mismatched spans throw std::invalid_argument nami
   CHECK_THROWS_AS(bmm::sample(b, 1, bad), std::invalid_argument);
   // Zero samples is valid and does nothing.
   CHECK(bmm::sample(b, 0, 1).size() == 0);
+}
+
+namespace {
+
+/// The scalar reference of the documented uniform: U = (2k + 1) 2^-53, k = (a << 20) | (b >> 12)
+/// from two consecutive pcg32 outputs a, b.
+double reference_uniform(pcg32& g) {
+  const std::uint64_t a = g(), b = g();
+  return static_cast<double>(2 * ((a << 20) | (b >> 12)) + 1) * 0x1p-53;
+}
+
+/// The exact sampler's output at K = 0 rebuilt from the documented stream mapping alone: the
+/// envelope is the target (b = 4, t = 0, acceptance probability 1 > U), so sample i of block b is
+/// lane i mod L's (i / L)-th candidate, V w with w = (sqrt(rho) cos t1, sqrt(rho) sin t1,
+/// sqrt(1 - rho) cos t2, sqrt(1 - rho) sin t2) and rho, t1 / 2 pi, t2 / 2 pi, U its uniforms.
+bmm::QuaternionArray<double> reference_uniform_samples(const Eigen::Matrix4d& V, std::size_t n, std::uint64_t seed,
+                                                       const SamplingOptions& o) {
+  constexpr std::size_t L = bmm::kSamplingLanes;
+  bmm::QuaternionArray<double> out(n);
+  for (std::size_t begin = 0, block = 0; begin < n; begin += o.block_size, ++block) {
+    const std::size_t count = std::min(o.block_size, n - begin);
+    std::vector<pcg32> lanes;
+    for (std::size_t j = 0; j < L; ++j) lanes.emplace_back(seed, (o.first_stream + block) * L + j);
+    for (std::size_t i = 0; i < count; ++i) {
+      pcg32& g = lanes[i % L];
+      const double rho = reference_uniform(g);
+      const double t1 = 2 * std::numbers::pi * reference_uniform(g);
+      const double t2 = 2 * std::numbers::pi * reference_uniform(g);
+      reference_uniform(g);  // U
+      const Eigen::Vector4d w(std::sqrt(rho) * std::cos(t1), std::sqrt(rho) * std::sin(t1),
+                              std::sqrt(1 - rho) * std::cos(t2), std::sqrt(1 - rho) * std::sin(t2));
+      const Eigen::Vector4d q = V * w;
+      out.w()[begin + i] = q[0];
+      out.x()[begin + i] = q[1];
+      out.y()[begin + i] = q[2];
+      out.z()[begin + i] = q[3];
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("exact sampler at K = 0 equals the pcg32 reference of the documented stream mapping") {
+  // The library's own SIMD build (AVX-512 on the development machine) against pcg-cpp: the lanes,
+  // the stream numbers (first_stream + b) L + j, the order of the uniforms, the lane-order
+  // compaction and the tails (n not a multiple of the lane count or of block_size).
+  const Bingham b(Eigen::Vector3d::Zero(), fixed_basis());
+  struct Case {
+    std::size_t n, block_size;
+    std::uint64_t first_stream;
+  };
+  const std::vector<Case> cases = {{0, 4096, 0},   {1, 4096, 0},       {7, 4096, 0},
+                                   {9, 5, 0},      {8, 8, 3},          {1000, 37, 12345},
+                                   {20001, 4096, 0}, {333, 100, std::uint64_t{7} << 32},
+                                   {64, 16, (std::uint64_t{1} << 60) - 4}};
+  for (const Case& c : cases) {
+    SamplingOptions o;
+    o.block_size = c.block_size;
+    o.first_stream = c.first_stream;
+    bmm::QuaternionArray<double> got(c.n);
+    const bmm::SamplingSummary summary = bmm::sample(b, 99, got.mutable_view(), o);
+    const auto expected = reference_uniform_samples(b.basis(), c.n, 99, o);
+    double worst = 0;
+    for (std::size_t i = 0; i < c.n; ++i)
+      worst = std::max(worst, (got[i].wxyz() - expected[i].wxyz()).cwiseAbs().maxCoeff());
+    // xsimd's sincos and the FMA rotation against std::sin/std::cos: a few ulp of 1.
+    INFO("n ", c.n, " block_size ", c.block_size, " first_stream ", c.first_stream, " max error ", worst);
+    CHECK(worst < 1e-14);
+    CHECK(summary.samples == c.n);
+    CHECK(summary.blocks == (c.n + c.block_size - 1) / c.block_size);
+    CHECK(summary.proposals == c.n);
+    CHECK(summary.accepted == c.n);
+  }
+}
+
+TEST_CASE("n = 0 and n = 1 work for both samplers; block numbers beyond 2^60 are rejected") {
+  const Bingham b = make_bingham(-900, -480, -27);
+  for (SamplingMethod method : {SamplingMethod::exact, SamplingMethod::metropolis_hastings}) {
+    SamplingOptions o;
+    o.method = method;
+    bmm::QuaternionArray<double> none(0), one(1);
+    const bmm::SamplingSummary s0 = bmm::sample(b, 3, none.mutable_view(), o);
+    CHECK(s0.samples == 0);
+    CHECK(s0.blocks == 0);
+    CHECK(s0.proposals == 0);
+    const bmm::SamplingSummary s1 = bmm::sample(b, 3, one.mutable_view(), o);
+    CHECK(s1.samples == 1);
+    CHECK(s1.blocks == 1);
+    CHECK(std::abs(one[0].norm() - 1.0) < 1e-14);
+    // The single sample is the first of a longer call's.
+    const auto longer = bmm::sample(b, 10, 3, o);
+    CHECK(longer[0] == one[0]);
+    if (method == SamplingMethod::metropolis_hastings) CHECK(s1.proposals == 1 + 100);  // 1 chain
+    else CHECK(s1.proposals >= 1);
+  }
+  SamplingOptions o;
+  o.first_stream = bmm::kSamplingBlockLimit;
+  CHECK(o.validate().find("first_stream") != std::string::npos);
+  o.first_stream = bmm::kSamplingBlockLimit - 2;
+  o.block_size = 10;
+  CHECK_NOTHROW(bmm::sample(b, 20, 1, o));  // blocks 2^60 - 2 and 2^60 - 1
+  CHECK_THROWS_WITH_AS(bmm::sample(b, 21, 1, o), doctest::Contains("2^60"), std::invalid_argument);
+}
+
+TEST_CASE("bmm::sample allocates nothing, on 1 and 2 threads") {
+  const Bingham b = make_bingham(-900, -480, -27);
+  bmm::QuaternionArray<double> out(50000);
+  for (SamplingMethod method : {SamplingMethod::exact, SamplingMethod::metropolis_hastings}) {
+    SamplingOptions o;
+    o.method = method;
+    for (int threads : {1, 2}) {
+      tbb::task_arena arena(threads);
+      arena.execute([&] {
+        bmm::sample(b, 1, out.mutable_view(), o);  // first call: the scheduler's own setup
+        const long before = g_allocations.load();
+        for (std::uint64_t seed = 2; seed < 6; ++seed) bmm::sample(b, seed, out.mutable_view(), o);
+        INFO(label(b, method), " threads ", threads);
+        CHECK(g_allocations.load() - before == 0);
+      });
+    }
+  }
+}
+
+TEST_CASE("MH: the chains of a block are interleaved lane by lane, start at the mode, and count rejections") {
+  // burn-in 0, thinning 1: sample i of a block is chain i mod L after i / L + 1 steps. A rejected
+  // step repeats its chain's previous state exactly (the mode for a first step); an accepted one
+  // is a fresh proposal, equal to nothing before it with probability 1. So, exactly,
+  //   #{i : sample i equals sample i - L of its block} + #{first-round samples at the mode}
+  //     = rejected steps = proposals - accepted,
+  // while neighbours i, i + 1 (different chains) coincide only where both are still at the mode.
+  const Bingham b = make_bingham(-900, -480, -27);
+  SamplingOptions o;
+  o.method = SamplingMethod::metropolis_hastings;
+  o.burn_in = 0;
+  o.block_size = 100;  // not a multiple of L: the last round of each block is partial
+  const std::size_t n = 100 * 300 + 37;
+  bmm::QuaternionArray<double> out(n);
+  const bmm::SamplingSummary s = bmm::sample(b, 17, out.mutable_view(), o);
+  const bmm::Quaternion mode = b.mode_quaternion();
+  constexpr std::size_t L = bmm::kSamplingLanes;
+  std::size_t repeats = 0, neighbours_equal = 0;
+  for (std::size_t begin = 0; begin < n; begin += o.block_size) {
+    const std::size_t count = std::min(o.block_size, n - begin);
+    for (std::size_t i = 0; i < count; ++i) {
+      const bmm::Quaternion& q = out[begin + i];
+      repeats += i < L ? q == mode : q == out[begin + i - L];
+      if (i >= L && i + 1 < count) neighbours_equal += q == out[begin + i + 1] && !(q == mode);
+    }
+  }
+  INFO("repeats ", repeats, ", rejected ", s.proposals - s.accepted);
+  CHECK(s.proposals == n);
+  CHECK(repeats == s.proposals - s.accepted);
+  CHECK(neighbours_equal == 0);
+  // About half the steps are rejected at this K (acceptance ~0.53): the identity is not vacuous.
+  CHECK(repeats > n / 4);
 }

@@ -86,6 +86,11 @@ MixtureSamplingSummary sample(const BinghamMixture& m, std::uint64_t seed, Mutab
   if (counts.size() != m.size())
     throw std::invalid_argument("sample: counts has " + std::to_string(counts.size()) + " entries, expected " +
                                 std::to_string(m.size()) + " (one per component)");
+  // Block numbers (i << 32) + b must not run into the next component's: at most 2^32 blocks.
+  if (n > 0 && (n - 1) / options.block_size >= (std::size_t{1} << 32))
+    throw std::invalid_argument("sample: " + std::to_string(n) + " samples in blocks of " +
+                                std::to_string(options.block_size) +
+                                " could give one component more than 2^32 blocks (raise block_size)");
   component_counts(m, n, seed, counts);
 
   std::atomic<std::uint64_t> proposals{0}, accepted{0};

@@ -1,14 +1,16 @@
 #include "bmm/models/sampling.hpp"
 
-#include "random_stream.hpp"
+#include "simd_random.hpp"
 
-#include <tbb/parallel_for.h>
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <bit>
 #include <cmath>
 #include <stdexcept>
-#include <vector>
 
 namespace bmm {
 
@@ -21,95 +23,196 @@ std::string SamplingOptions::validate() const {
   if (thinning < 1 || thinning > 10000)
     return "SamplingOptions.thinning must be in [1, 10000] (got " + std::to_string(thinning) + ")";
   if (block_size < 1) return "SamplingOptions.block_size must be >= 1 (got 0)";
+  if (first_stream >= kSamplingBlockLimit)
+    return "SamplingOptions.first_stream must be < 2^60 (got " + std::to_string(first_stream) + ")";
   return {};
 }
 
 namespace {
+
+using Arch = xsimd::default_arch;
+using D = xsimd::batch<double, Arch>;
+using Rng = simd::Pcg32Batch<Arch>;
+constexpr std::size_t W = D::size;
+static_assert(kSamplingLanes % W == 0 && kSamplingLanes <= 32,
+              "the lane count must be a whole number of registers (and fit the 32-bit lane mask)");
+static_assert(xsimd::batch<std::uint64_t, Arch>::size == W);
+// Registers per block: the lane count is fixed (not the register width), so the stream mapping
+// is the same on SSE2, AVX2 and AVX-512 builds and their samples agree to the last bits (FMA
+// contraction differs), unless such a last-bit difference flips an accept decision (~1e-16 per
+// candidate), which reorders the rest of that block.
+constexpr std::size_t R = kSamplingLanes / W;
 
 struct BlockCounts {
   std::uint64_t proposals = 0;
   std::uint64_t accepted = 0;
 };
 
-/// Everything a block needs, computed once per call: the basis and the eigenbasis parameters.
-struct EigenbasisSetup {
-  Eigen::Matrix4d V;             // columns v1..v4, v4 the mode
-  std::array<double, 4> kappa;   // k1, k2, k3, k4 = 0
-};
-
-EigenbasisSetup eigenbasis_setup(const Bingham& b) {
-  EigenbasisSetup s;
-  s.V = b.basis();
-  s.kappa = {b.kappa()[0], b.kappa()[1], b.kappa()[2], 0.0};
-  return s;
+/// The block's generators: register r holds lanes r W .. r W + W - 1, lane j the pcg32 stream
+/// (first_stream + block) kSamplingLanes + j.
+std::array<Rng, R> block_generators(std::uint64_t seed, std::uint64_t block) {
+  std::array<Rng, R> rng;
+  for (std::size_t r = 0; r < R; ++r) rng[r] = Rng(seed, block * kSamplingLanes + r * W);
+  return rng;
 }
 
-void store(const Eigen::Matrix4d& V, const std::array<double, 4>& c,
-           const MutableQuaternionSpan<double>& out, std::size_t i) {
-  const Eigen::Vector4d q = V * Eigen::Vector4d(c[0], c[1], c[2], c[3]);
-  out.w[i] = q[0];
-  out.x[i] = q[1];
-  out.y[i] = q[2];
-  out.z[i] = q[3];
+/// V broadcast once per block: q = V c for a register of eigenbasis coordinates.
+struct Rotation {
+  std::array<D, 16> v;  // v[4 r + i] = V(r, i)
+  explicit Rotation(const Eigen::Matrix4d& V) {
+    for (int r = 0; r < 4; ++r)
+      for (int i = 0; i < 4; ++i) v[4 * r + i] = D(V(r, i));
+  }
+  std::array<D, 4> operator()(const std::array<D, 4>& c) const {
+    std::array<D, 4> q;
+    for (int r = 0; r < 4; ++r)
+      q[r] = xsimd::fma(v[4 * r + 3], c[3],
+                        xsimd::fma(v[4 * r + 2], c[2], xsimd::fma(v[4 * r + 1], c[1], v[4 * r] * c[0])));
+    return q;
+  }
+};
+
+/// Every lane mask below fits 32 bits (kSamplingLanes <= 32).
+constexpr std::uint32_t low_bits(std::size_t count) {
+  return count >= 32 ? ~std::uint32_t{0} : (std::uint32_t{1} << count) - 1u;
+}
+
+/// The lowest k set bits of `bits` (all of them if it has fewer).
+std::uint32_t first_set_bits(std::uint32_t bits, std::size_t k) {
+  std::uint32_t kept = 0;
+  for (; k > 0 && bits != 0; --k) {
+    kept |= bits & (~bits + 1u);  // lowest set bit
+    bits &= bits - 1u;
+  }
+  return kept;
+}
+
+/// Appends the lanes set in `lanes` (bit j = lane j of the register), in lane order, at
+/// out[filled ...]; the caller guarantees filled + popcount(lanes) <= out.size(). AVX-512: one
+/// in-register vcompresspd per coordinate and a full-width store when the register fits in the
+/// span (lanes beyond the count are overwritten by later rounds or lie before the block's end,
+/// never past it); otherwise, and on other targets, lane by lane.
+void store_lanes(const std::array<D, 4>& q, std::uint32_t lanes, const MutableQuaternionSpan<double>& out,
+                 std::size_t filled) {
+  double* const dst[4] = {out.w.data(), out.x.data(), out.y.data(), out.z.data()};
+#if defined(__AVX512F__)
+  if constexpr (std::is_base_of_v<xsimd::avx512f, Arch>) {
+    if (filled + W <= out.size()) {
+      const auto mask = static_cast<__mmask8>(lanes);
+      for (int i = 0; i < 4; ++i) _mm512_storeu_pd(dst[i] + filled, _mm512_maskz_compress_pd(mask, q[i]));
+      return;
+    }
+  }
+#endif
+  alignas(64) double buffer[4][W];
+  for (int i = 0; i < 4; ++i) q[i].store_aligned(buffer[i]);
+  while (lanes != 0) {
+    const int j = std::countr_zero(lanes);
+    lanes &= lanes - 1u;
+    for (int i = 0; i < 4; ++i) dst[i][filled] = buffer[i][j];
+    ++filled;
+  }
 }
 
 // --- Glover's independence Metropolis-Hastings -------------------------------------------------
 //
-// In the eigenbasis the proposal is y_i = sqrt(m_i) z_i, z ~ N(0, I), c = y / |y|. Then
-// x^T S^-1 x = sum_i c_i^2 / m_i = |z|^2 / |y|^2, so with
-//   w(x) = log B(x) - log g(x) + const = sum_i k_i c_i^2 + 2 log(|z|^2 / |y|^2)
-// the acceptance ratio B(x') g(x) / (B(x) g(x')) is exp(w(x') - w(x)).
-struct MetropolisSetup : EigenbasisSetup {
-  std::array<double, 4> sqrt_m;
-  double w_mode;  // w at the chain's start c = e4: k4 = 0 and x^T S^-1 x = 1 / m4
+// In the eigenbasis the proposal is c' = y / |y|, y_i = sqrt(m_i) w_i with w uniform on S^3 (the
+// direction of sqrt(m) * z, z ~ N(0, I), is that of sqrt(m) * (z / |z|)). Then
+//   x^T S^-1 x = sum_i c_i'^2 / m_i = sum_i w_i^2 / |y|^2 = 1 / |y|^2,
+// so with g(x) ∝ (x^T S^-1 x)^-2 = |y|^4 and L(c) = sum_i k_i c_i^2 the ratio is
+//   B(x') g(x) / (B(x) g(x')) = exp(L(c') - L(c)) (|y|^2 / |y'|^2)^2,
+// accepted iff U |y'|^4 < exp(L(c') - L(c)) |y|^4 (no log, no division; exp overflow to +inf
+// accepts and underflow to 0 rejects, both correct since U |y'|^4 is finite and positive).
+// Every step draws the proposal (three uniforms) and U, in that order, in every lane.
+struct MetropolisSetup {
+  Eigen::Matrix4d V;
+  std::array<double, 4> kappa;  // k1, k2, k3, k4 = 0
+  std::array<double, 4> m;      // moments, the ACG scatter's eigenvalues
 };
 
 MetropolisSetup metropolis_setup(const Bingham& b) {
   MetropolisSetup s;
-  static_cast<EigenbasisSetup&>(s) = eigenbasis_setup(b);
+  s.V = b.basis();
+  s.kappa = {b.kappa()[0], b.kappa()[1], b.kappa()[2], 0.0};
   const Eigen::Vector4d& m = b.moments();
-  for (int i = 0; i < 4; ++i) s.sqrt_m[i] = std::sqrt(m[i]);
-  s.w_mode = -2.0 * std::log(m[3]);
+  for (int i = 0; i < 4; ++i) s.m[i] = m[i];
   return s;
 }
 
+/// lanes chains, interleaved: sample i of the block is chain i mod L after its (i / L + 1)-th
+/// thinning interval. Counts only the steps of chains (and rounds) whose states are kept.
 BlockCounts metropolis_block(const MetropolisSetup& s, const SamplingOptions& options,
-                             RandomStream& rng, const MutableQuaternionSpan<double>& out) {
-  BlockCounts counts;
-  std::array<double, 4> c = {0.0, 0.0, 0.0, 1.0};
-  double w_current = s.w_mode;
+                             std::array<Rng, R>& rng, const MutableQuaternionSpan<double>& out) {
+  const std::size_t n = out.size();
+  const Rotation rotate(s.V);
+  const std::array<D, 4> k = {D(s.kappa[0]), D(s.kappa[1]), D(s.kappa[2]), D(s.kappa[3])};
+  const std::array<D, 4> m = {D(s.m[0]), D(s.m[1]), D(s.m[2]), D(s.m[3])};
+  const std::array<D, 4> sqrt_m = {xsimd::sqrt(m[0]), xsimd::sqrt(m[1]), xsimd::sqrt(m[2]),
+                                   xsimd::sqrt(m[3])};
+  // Chain state per lane: coordinates c, L(c), |y|^2 (at the mode e4: L = 0, |y|^2 = m4).
+  std::array<std::array<D, 4>, R> c;
+  std::array<D, R> log_bingham, y2;
+  for (std::size_t r = 0; r < R; ++r) {
+    c[r] = {D(0.0), D(0.0), D(0.0), D(1.0)};
+    log_bingham[r] = D(0.0);
+    y2[r] = m[3];
+  }
 
-  const auto step = [&] {
-    std::array<double, 4> y;
-    double z2 = 0.0, y2 = 0.0;
-    for (int i = 0; i < 4; ++i) {
-      const double z = rng.normal();
-      y[i] = s.sqrt_m[i] * z;
-      z2 += z * z;
-      y2 += y[i] * y[i];
-    }
-    const double inv_norm = 1.0 / std::sqrt(y2);
-    double log_bingham = 0.0;
-    for (int i = 0; i < 4; ++i) {
-      y[i] *= inv_norm;
-      log_bingham += s.kappa[i] * y[i] * y[i];
-    }
-    const double w_proposal = log_bingham + 2.0 * std::log(z2 / y2);
-    const double log_ratio = w_proposal - w_current;
-    ++counts.proposals;
-    // Draw U only when the move is not certain; either way the stream use is fixed by (seed, block).
-    if (log_ratio >= 0.0 || std::log(rng.uniform()) < log_ratio) {
-      c = y;
-      w_current = w_proposal;
-      ++counts.accepted;
+  std::uint64_t accepted = 0;
+  const auto step_all = [&](std::uint32_t counted) {
+    for (std::size_t r = 0; r < R; ++r) {
+      const simd::Sphere3Point<Arch> w = simd::sphere3(rng[r]);
+      const D u = simd::uniform(rng[r]);
+      const std::array<D, 4> w2 = {w.rho * w.cos1 * w.cos1, w.rho * w.sin1 * w.sin1,
+                                   w.one_minus_rho * w.cos2 * w.cos2,
+                                   w.one_minus_rho * w.sin2 * w.sin2};
+      const D yy0 = m[0] * w2[0], yy1 = m[1] * w2[1], yy2 = m[2] * w2[2], yy3 = m[3] * w2[3];
+      const D y2_new = (yy0 + yy1) + (yy2 + yy3);
+      const D inv_y2 = D(1.0) / y2_new;
+      const D log_bingham_new = xsimd::fma(k[0], yy0, xsimd::fma(k[1], yy1, k[2] * yy2)) * inv_y2;
+      const auto accept = u * (y2_new * y2_new) <
+                          xsimd::exp(log_bingham_new - log_bingham[r]) * (y2[r] * y2[r]);
+      const D a = xsimd::sqrt(w.rho * inv_y2), b = xsimd::sqrt(w.one_minus_rho * inv_y2);
+      const std::array<D, 4> c_new = {sqrt_m[0] * w.cos1 * a, sqrt_m[1] * w.sin1 * a,
+                                      sqrt_m[2] * w.cos2 * b, sqrt_m[3] * w.sin2 * b};
+      for (int i = 0; i < 4; ++i) c[r][i] = xsimd::select(accept, c_new[i], c[r][i]);
+      log_bingham[r] = xsimd::select(accept, log_bingham_new, log_bingham[r]);
+      y2[r] = xsimd::select(accept, y2_new, y2[r]);
+      accepted += static_cast<std::uint64_t>(
+          std::popcount(simd::lane_bits<Arch>(accept) & (counted >> (r * W)) & low_bits(W)));
     }
   };
 
-  for (int i = 0; i < options.burn_in; ++i) step();
-  for (std::size_t n = 0; n < out.size(); ++n) {
-    for (int t = 0; t < options.thinning; ++t) step();
-    store(s.V, c, out, n);
+  const std::size_t chains = std::min(n, kSamplingLanes);
+  for (int i = 0; i < options.burn_in; ++i) step_all(low_bits(chains));
+  alignas(64) double buffer[4][kSamplingLanes];
+  for (std::size_t base = 0; base < n; base += kSamplingLanes) {
+    const std::size_t count = std::min(kSamplingLanes, n - base);
+    for (int t = 0; t < options.thinning; ++t) step_all(low_bits(count));
+    for (std::size_t r = 0; r < R; ++r) {
+      const std::array<D, 4> q = rotate(c[r]);
+      if (count == kSamplingLanes) {
+        q[0].store_unaligned(out.w.data() + base + r * W);
+        q[1].store_unaligned(out.x.data() + base + r * W);
+        q[2].store_unaligned(out.y.data() + base + r * W);
+        q[3].store_unaligned(out.z.data() + base + r * W);
+      } else {
+        for (int i = 0; i < 4; ++i) q[i].store_aligned(buffer[i] + r * W);
+      }
+    }
+    if (count != kSamplingLanes) {
+      for (std::size_t j = 0; j < count; ++j) {
+        out.w[base + j] = buffer[0][j];
+        out.x[base + j] = buffer[1][j];
+        out.y[base + j] = buffer[2][j];
+        out.z[base + j] = buffer[3][j];
+      }
+    }
   }
+  BlockCounts counts;
+  counts.proposals = static_cast<std::uint64_t>(chains) * static_cast<std::uint64_t>(options.burn_in) +
+                     static_cast<std::uint64_t>(n) * static_cast<std::uint64_t>(options.thinning);
+  counts.accepted = accepted;
   return counts;
 }
 
@@ -118,8 +221,15 @@ BlockCounts metropolis_block(const MetropolisSetup& s, const SamplingOptions& op
 // Target f*(x) = exp(-x^T Lambda x), envelope g*(x) = (x^T Omega x)^-2 with Omega = I + 2 Lambda / b;
 // f* <= M* g* with M* = e^{-(4-b)/2} (4/b)^2, so x is accepted with probability
 // f* / (M* g*) = exp(-t + (4-b)/2) ((b + 2t)/4)^2, t = x^T Lambda x (KGM 2018, sec. 4).
-struct ExactSetup : EigenbasisSetup {
-  std::array<double, 4> lambda;  // -k_i >= 0
+// The ACG(Omega) candidate is x = y / |y|, y = Omega^-1/2 w with w uniform on S^3 (as above, the
+// direction is all that matters), so with sd_i = Omega_ii^-1/2 and w = (sqrt(rho) cos1, ...):
+//   |y|^2 = rho (sd1^2 cos1^2 + sd2^2 sin1^2) + (1 - rho)(sd3^2 cos2^2 + sd4^2 sin2^2),
+//   t = sum_i lambda_i y_i^2 / |y|^2, accepted iff U < exp((4-b)/2 - t) ((b + 2t)/4)^2
+// (exp underflow only below e^-700, where the true probability is < 1e-290: rejected). Each
+// candidate draws rho, u1, u2 then U in every lane; accepted lanes go to the output in lane order.
+struct ExactSetup {
+  Eigen::Matrix4d V;
+  std::array<double, 4> lambda;  // -k_i >= 0, lambda_4 = 0
   std::array<double, 4> sd;      // 1 / sqrt(1 + 2 lambda_i / b)
   double b = 4.0;
 };
@@ -152,41 +262,59 @@ double envelope_parameter(const std::array<double, 4>& lambda) {
 
 ExactSetup exact_setup(const Bingham& bingham) {
   ExactSetup s;
-  static_cast<EigenbasisSetup&>(s) = eigenbasis_setup(bingham);
-  for (int i = 0; i < 4; ++i) s.lambda[i] = -s.kappa[i];
+  s.V = bingham.basis();
+  for (int i = 0; i < 3; ++i) s.lambda[i] = -bingham.kappa()[i];
   s.lambda[3] = 0.0;
   s.b = envelope_parameter(s.lambda);
   for (int i = 0; i < 4; ++i) s.sd[i] = 1.0 / std::sqrt(1.0 + 2.0 * s.lambda[i] / s.b);
   return s;
 }
 
-BlockCounts exact_block(const ExactSetup& s, RandomStream& rng,
+/// Fills `out`; proposals count the candidates in lane order up to the one that filled the block
+/// (later lanes of the last round are drawn but unused, so the count is that of a sequential
+/// sampler reading the lanes in order: the acceptance estimate stays unbiased).
+BlockCounts exact_block(const ExactSetup& s, std::array<Rng, R>& rng,
                         const MutableQuaternionSpan<double>& out) {
-  BlockCounts counts;
-  const double log_bound_offset = 0.5 * (4.0 - s.b);
-  for (std::size_t n = 0; n < out.size(); ++n) {
-    std::array<double, 4> y;
-    for (;;) {
-      double y2 = 0.0, ly2 = 0.0;
-      for (int i = 0; i < 4; ++i) {
-        y[i] = s.sd[i] * rng.normal();
-        const double yy = y[i] * y[i];
-        y2 += yy;
-        ly2 += s.lambda[i] * yy;
+  const std::size_t n = out.size();
+  const Rotation rotate(s.V);
+  const std::array<D, 4> lambda = {D(s.lambda[0]), D(s.lambda[1]), D(s.lambda[2]), D(s.lambda[3])};
+  const std::array<D, 4> sd = {D(s.sd[0]), D(s.sd[1]), D(s.sd[2]), D(s.sd[3])};
+  const std::array<D, 4> sd2 = {sd[0] * sd[0], sd[1] * sd[1], sd[2] * sd[2], sd[3] * sd[3]};
+  const D offset(0.5 * (4.0 - s.b)), b(s.b), quarter(0.25), two(2.0);
+
+  std::size_t filled = 0;
+  std::uint64_t proposals = 0;
+  while (filled < n) {
+    for (std::size_t r = 0; r < R && filled < n; ++r) {
+      const simd::Sphere3Point<Arch> w = simd::sphere3(rng[r]);
+      const D u = simd::uniform(rng[r]);
+      const D yy0 = sd2[0] * (w.rho * w.cos1 * w.cos1), yy1 = sd2[1] * (w.rho * w.sin1 * w.sin1);
+      const D yy2 = sd2[2] * (w.one_minus_rho * w.cos2 * w.cos2),
+              yy3 = sd2[3] * (w.one_minus_rho * w.sin2 * w.sin2);
+      const D y2 = (yy0 + yy1) + (yy2 + yy3);
+      const D inv_y2 = D(1.0) / y2;
+      // lambda_4 = 0: three terms.
+      const D t = xsimd::fma(lambda[0], yy0, xsimd::fma(lambda[1], yy1, lambda[2] * yy2)) * inv_y2;
+      const D ratio = xsimd::fma(two, t, b) * quarter;
+      const auto accept = u < xsimd::exp(offset - t) * (ratio * ratio);
+      const D a = xsimd::sqrt(w.rho * inv_y2), c = xsimd::sqrt(w.one_minus_rho * inv_y2);
+      const std::array<D, 4> x = {sd[0] * w.cos1 * a, sd[1] * w.sin1 * a, sd[2] * w.cos2 * c,
+                                  sd[3] * w.sin2 * c};
+      std::uint32_t lanes = simd::lane_bits<Arch>(accept);
+      const auto count = static_cast<std::size_t>(std::popcount(lanes));
+      std::size_t used = W;
+      if (count >= n - filled) {
+        // The block completes here: keep the first n - filled accepted lanes, and count the
+        // candidates up to the last of them.
+        lanes = first_set_bits(lanes, n - filled);
+        used = static_cast<std::size_t>(std::bit_width(lanes));
       }
-      const double t = ly2 / y2;
-      const double log_accept = -t + log_bound_offset + 2.0 * std::log((s.b + 2.0 * t) * 0.25);
-      ++counts.proposals;
-      if (std::log(rng.uniform()) < log_accept) {
-        const double inv_norm = 1.0 / std::sqrt(y2);
-        for (double& v : y) v *= inv_norm;
-        break;
-      }
+      store_lanes(rotate(x), lanes, out, filled);
+      filled += static_cast<std::size_t>(std::popcount(lanes));
+      proposals += used;
     }
-    ++counts.accepted;
-    store(s.V, y, out, n);
   }
-  return counts;
+  return {proposals, static_cast<std::uint64_t>(n)};
 }
 
 template <class Setup, class BlockFunction>
@@ -195,21 +323,34 @@ SamplingSummary run_blocks(const Setup& setup, std::uint64_t seed,
                            BlockFunction block_function) {
   const std::size_t n = out.size();
   const std::size_t n_blocks = (n + options.block_size - 1) / options.block_size;
-  std::vector<BlockCounts> counts(n_blocks);
-  tbb::parallel_for(std::size_t{0}, n_blocks, [&](std::size_t block) {
-    const std::size_t begin = block * options.block_size;
-    const std::size_t count = std::min(options.block_size, n - begin);
-    RandomStream rng(seed, options.first_stream + block);
-    counts[block] = block_function(setup, rng, out.subspan(begin, count));
-  });
+  // Integer sums: the totals do not depend on the order in which blocks finish, and no per-call
+  // buffer is needed (the call allocates nothing).
+  std::atomic<std::uint64_t> proposals{0}, accepted{0};
+  const auto run = [&](const tbb::blocked_range<std::size_t>& range) {
+    BlockCounts sum;
+    for (std::size_t block = range.begin(); block != range.end(); ++block) {
+      const std::size_t begin = block * options.block_size;
+      const std::size_t count = std::min(options.block_size, n - begin);
+      std::array<Rng, R> rng = block_generators(seed, options.first_stream + block);
+      const BlockCounts c = block_function(setup, rng, out.subspan(begin, count));
+      sum.proposals += c.proposals;
+      sum.accepted += c.accepted;
+    }
+    proposals.fetch_add(sum.proposals, std::memory_order_relaxed);
+    accepted.fetch_add(sum.accepted, std::memory_order_relaxed);
+  };
+  const tbb::blocked_range<std::size_t> all(0, n_blocks);
+  if (n_blocks <= 1) {
+    run(all);  // nothing to share: skip the scheduler
+  } else {
+    tbb::parallel_for(all, run);
+  }
   SamplingSummary summary;
   summary.method = options.method;
   summary.samples = n;
   summary.blocks = n_blocks;
-  for (const BlockCounts& c : counts) {
-    summary.proposals += c.proposals;
-    summary.accepted += c.accepted;
-  }
+  summary.proposals = proposals.load();
+  summary.accepted = accepted.load();
   return summary;
 }
 
@@ -225,15 +366,20 @@ SamplingSummary sample(const Bingham& b, std::uint64_t seed, MutableQuaternionSp
                                 std::to_string(out.w.size()) + ", " + std::to_string(out.x.size()) +
                                 ", " + std::to_string(out.y.size()) + ", " +
                                 std::to_string(out.z.size()) + ")");
+  const std::size_t n_blocks = (out.size() + options.block_size - 1) / options.block_size;
+  if (n_blocks > kSamplingBlockLimit - options.first_stream)
+    throw std::invalid_argument("sample: blocks first_stream + b = " + std::to_string(options.first_stream) +
+                                " + [0, " + std::to_string(n_blocks) +
+                                ") exceed 2^60, the block numbers with distinct PCG streams");
   if (options.method == SamplingMethod::metropolis_hastings) {
     return run_blocks(metropolis_setup(b), seed, out, options,
-                      [&options](const MetropolisSetup& s, RandomStream& rng,
+                      [&options](const MetropolisSetup& s, std::array<Rng, R>& rng,
                                  const MutableQuaternionSpan<double>& block_out) {
                         return metropolis_block(s, options, rng, block_out);
                       });
   }
   return run_blocks(exact_setup(b), seed, out, options,
-                    [](const ExactSetup& s, RandomStream& rng,
+                    [](const ExactSetup& s, std::array<Rng, R>& rng,
                        const MutableQuaternionSpan<double>& block_out) {
                       return exact_block(s, rng, block_out);
                     });

@@ -11,9 +11,12 @@
 //    and E[n_i] = n alpha_i, so the mixture is sampled without bias and with less variance than
 //    multinomial component choice (the counts are not random beyond the one u).
 // 2. Component i fills its slice out[o_i, o_i + n_i), o_i = n_1 + ... + n_{i-1}, with bmm::sample
-//    (either Bingham sampler, sampling.hpp) using PCG streams (i << 32) + b for its blocks b, so
-//    components draw disjoint streams of the one seed. Components run TBB-parallel (each call is
-//    also parallel over its blocks); every output depends on (seed, n, weights, options) only.
+//    (either Bingham sampler, sampling.hpp) using block numbers (i << 32) + b for its blocks b
+//    (first_stream = i << 32; block number B draws the pcg32 streams 8 B + j, j < 8, see
+//    sampling.hpp), so components draw disjoint streams of the one seed. Components run
+//    TBB-parallel and each call is also parallel over its blocks (nested: a mixture of many small
+//    components spreads over the components, one large component over its blocks); every output
+//    depends on (seed, n, weights, options) only.
 //
 // The samples come grouped by component, in component order (not shuffled): fine for Monte-Carlo
 // sums and for a MAP search; a caller that needs exchangeable order (e.g. a subsequence) permutes.
@@ -37,7 +40,7 @@ struct MixtureSamplingOptions {
   int burn_in = 100;
   /// MH only: keep every thinning-th state; in [1, 1e4].
   int thinning = 1;
-  /// Samples per block (one PCG stream, one MH chain) within a component; >= 1.
+  /// Samples per block (kSamplingLanes pcg32 streams and MH chains) within a component; >= 1.
   std::size_t block_size = 4096;
 
   /// The options of component `component`'s bmm::sample call: first_stream = component << 32.
@@ -48,11 +51,12 @@ struct MixtureSamplingOptions {
   bool IsValid() const { return validate().empty(); }
 };
 
-/// PCG stream of the seed that draws the allocation uniform u: above every component stream
-/// ((i << 32) + b with i < kMaxSampledComponents, b < 2^32 blocks).
+/// PCG64 stream of the seed (bmm::fill_uniform, a different generator from the samplers' pcg32
+/// lanes) that draws the allocation uniform u.
 inline constexpr std::uint64_t kAllocationStream = std::uint64_t{1} << 63;
-/// Largest number of components sample() accepts (so that component streams stay below 2^63).
-inline constexpr std::size_t kMaxSampledComponents = std::size_t{1} << 31;
+/// Largest number of components sample() accepts, so that the block numbers (i << 32) + b stay
+/// below bmm::kSamplingBlockLimit = 2^60; each component also gets at most 2^32 blocks.
+inline constexpr std::size_t kMaxSampledComponents = std::size_t{1} << 28;
 
 /// The systematic-allocation counts n_i above for the uniform u in (0, 1): weights finite, >= 0,
 /// with a positive sum (normalized here), counts.size() == weights.size(); throws
@@ -78,9 +82,9 @@ struct MixtureSamplingSummary {
 
 /// Fills `out` with out.size() samples from `m` (grouped by component, see above); `counts`
 /// (size m.size()) receives the n_i. Throws std::invalid_argument on invalid options, unequal
-/// component spans, a counts span of the wrong size or more than kMaxSampledComponents
-/// components, std::logic_error on an empty mixture. Allocation: none here beyond bmm::sample's
-/// own per-call bookkeeping.
+/// component spans, a counts span of the wrong size, more than kMaxSampledComponents components
+/// or more than 2^32 blocks (n / block_size) for one component, std::logic_error on an empty
+/// mixture. No heap allocation.
 MixtureSamplingSummary sample(const BinghamMixture& m, std::uint64_t seed, MutableQuaternionSpan<double> out,
                               std::span<std::size_t> counts, const MixtureSamplingOptions& options = {});
 

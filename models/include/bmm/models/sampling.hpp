@@ -1,20 +1,45 @@
 #pragma once
 // Drawing samples from a Bingham distribution, deterministic for a seed on any thread count.
 //
-// Work is cut into fixed blocks of `block_size` samples; block b draws from PCG stream
-// first_stream + b of the seed, so the output depends on (seed, n, options) only, never on how
-// oneTBB schedules blocks.
+// Work is cut into fixed blocks of `block_size` samples, TBB-parallel over blocks. Block b has
+// kSamplingLanes = 8 SIMD lanes; lane j draws from the pcg32 stream (PCG XSH-RR 64/32, exactly
+// pcg-cpp's pcg32(seed, stream))
+//
+//   stream = (first_stream + b) * kSamplingLanes + j,
+//
+// injective over blocks first_stream + b < 2^60 (pcg32 streams are 63-bit). The lane count is a
+// constant, not the register width, so the mapping is the same on SSE2, AVX2 and AVX-512 builds.
+// The output depends on (seed, n, options) only, never on the thread count or on how oneTBB
+// schedules blocks; a block's output does not depend on n either (a shorter call is a prefix,
+// block by block). bmm::sample allocates nothing.
+//
+// Numeric contract. Uniforms are (2k + 1) 2^-53 with k = 52 bits of two consecutive pcg32 outputs
+// (exact, in (0, 1)). Both samplers draw their ACG candidates as the direction of
+// Omega^-1/2 w with w uniform on S^3, w = (sqrt(rho) cos t1, sqrt(rho) sin t1, sqrt(1 - rho) cos t2,
+// sqrt(1 - rho) sin t2), rho, t1 / 2 pi, t2 / 2 pi uniform: the same law as normalizing a Gaussian
+// (|z_1,2|^2 / |z|^2 ~ U(0, 1) for z ~ N(0, I_4)), without logs or normals. sin and cos of 2 pi u
+// use an exact reduction in u and Cephes' polynomials (<= 1 ulp of 1 measured), exp and sqrt are
+// xsimd's (no libm), so the values are reproducible for one build (architecture and compiler) and
+// differ between builds only in the last bits (FMA contraction), except where such a difference
+// flips an accept decision (~1e-16 per candidate) and reorders the rest of that block. Samples
+// are unit quaternions to within 1e-14.
 //
 // Both samplers work in the Bingham's eigenbasis (coordinates c = V^T x) and rotate by V at the end.
 // metropolis_hastings (Glover): proposal x' = y / |y|, y ~ N(0, S), S = V diag(m) V^T the scatter
 //   (m = Bingham::moments()), i.e. the angular central Gaussian ACG(S) with density
-//   g(x) ∝ (x^T S^-1 x)^-2; accept with min(1, B(x') g(x) / (B(x) g(x'))). One chain per block,
-//   started at the mode, `burn_in` states discarded, then every `thinning`-th state kept.
+//   g(x) ∝ (x^T S^-1 x)^-2; accept with min(1, B(x') g(x) / (B(x) g(x'))), computed as
+//   U |y'|^4 < exp(L(c') - L(c)) |y|^4 with y = S^1/2 w, w uniform on S^3 (the same direction
+//   law), so x^T S^-1 x = 1 / |y|^2, and L(c) = sum k_i c_i^2. One chain per lane
+//   (kSamplingLanes per block), each started at the mode, `burn_in` states discarded, then every
+//   `thinning`-th state kept; sample i of a block comes from its chain i mod kSamplingLanes.
+//   Every step draws the proposal and the uniform in every lane.
 // exact (Kent, Ganeiber & Mardia 2018): lambda_i = -k_i (lambda_4 = 0), b in [1, 4] solving
-//   sum_i 1 / (b + 2 lambda_i) = 1; candidate y_i ~ N(0, 1 / (1 + 2 lambda_i / b)), x = y / |y|,
-//   t = sum_i lambda_i x_i^2, accepted if log U < -t + (4 - b)/2 + 2 log((b + 2t) / 4).
+//   sum_i 1 / (b + 2 lambda_i) = 1; candidate x = y / |y|, y_i ~ N(0, 1 / (1 + 2 lambda_i / b)),
+//   t = sum_i lambda_i x_i^2, accepted if U < exp(-t + (4 - b)/2) ((b + 2t) / 4)^2.
 //   I.i.d.; expected acceptance F(K) sqrt(det(I + 2 Lambda / b)) (b/4)^2 e^{(4-b)/2} / (2 pi^2):
 //   1 at K = 0, 0.98 at (-1,-1,-1), 0.84 at (-10,-2,-1), -> 0.447 as all k_i -> -infinity.
+//   The lanes of a block each draw a candidate per round (rho, t1, t2, then U); the accepted
+//   ones are written in lane order, the block stops at its count.
 #include "bmm/kernels/soa.hpp"
 #include "bmm/models/bingham.hpp"
 
@@ -23,6 +48,11 @@
 #include <string>
 
 namespace bmm {
+
+/// SIMD lanes (pcg32 streams, MH chains) per block; see the stream mapping above.
+inline constexpr std::size_t kSamplingLanes = 8;
+/// Block numbers first_stream + b must stay below this (distinct pcg32 streams).
+inline constexpr std::uint64_t kSamplingBlockLimit = std::uint64_t{1} << 60;
 
 enum class SamplingMethod {
   /// Glover's independence Metropolis-Hastings with the angular central Gaussian proposal.
@@ -37,11 +67,13 @@ struct SamplingOptions {
   int burn_in = 100;
   /// MH: keep every `thinning`-th state of the chain; <= 1e4.
   int thinning = 1;
-  /// Samples per block: one PCG stream (and, for MH, one chain) per block.
+  /// Samples per block: kSamplingLanes pcg32 streams (and, for MH, chains) per block; >= 1.
   std::size_t block_size = 4096;
-  /// Block b uses PCG stream first_stream + b. Two calls with the same seed and first_stream draw
-  /// the same variates; callers sampling several distributions under one seed (one per mixture
-  /// component, say) give each call a disjoint stream range, e.g. first_stream = component << 32.
+  /// Block b is block number first_stream + b of the seed (its lanes use the pcg32 streams
+  /// (first_stream + b) * kSamplingLanes + j); < kSamplingBlockLimit = 2^60. Two calls with the
+  /// same seed and first_stream draw the same variates; callers sampling several distributions
+  /// under one seed (one per mixture component, say) give each call a disjoint block range, e.g.
+  /// first_stream = component << 32.
   std::uint64_t first_stream = 0;
 
   /// Empty if valid, otherwise what is wrong.
@@ -54,8 +86,10 @@ struct SamplingSummary {
   SamplingMethod method = SamplingMethod::exact;
   std::size_t samples = 0;
   std::size_t blocks = 0;
-  /// MH: chain steps including burn-in (blocks * burn_in + samples * thinning);
-  /// exact: candidates drawn.
+  /// MH: counted chain steps, chains * burn_in + samples * thinning, with
+  /// chains = sum over blocks of min(kSamplingLanes, block samples) (lanes with no kept state and
+  /// steps after a chain's last kept state are not counted);
+  /// exact: candidates examined, in lane order, up to the one that completed each block.
   std::uint64_t proposals = 0;
   /// MH: accepted moves; exact: accepted candidates (= samples).
   std::uint64_t accepted = 0;
@@ -66,7 +100,8 @@ struct SamplingSummary {
 };
 
 /// Fills `out` with out.size() samples from `b`, TBB-parallel over blocks. Throws
-/// std::invalid_argument if `options` is invalid or the four component spans differ in length.
+/// std::invalid_argument if `options` is invalid, the four component spans differ in length or
+/// first_stream + blocks exceeds kSamplingBlockLimit. No heap allocation.
 SamplingSummary sample(const Bingham& b, std::uint64_t seed, MutableQuaternionSpan<double> out,
                        const SamplingOptions& options = {});
 
