@@ -194,7 +194,7 @@ const bmm::Quaternion& truth_orientation() {
 
 }  // namespace
 
-TEST_CASE("fuse p_G: header, one line per view, MAP near the chordal mean, error < 2 degrees") {
+TEST_CASE("fuse p_G: header, one line per view, MAP near the chordal mean, error as small as the chordal mean's") {
   TempDir dir;
   const bmm::Quaternion truth = truth_orientation();
   const bmm::io::RotationSequence seq = rotation_sequence(truth, 11);
@@ -233,7 +233,12 @@ TEST_CASE("fuse p_G: header, one line per view, MAP near the chordal mean, error
       worst = std::max(worst, angle_deg(estimates[i].q, chordal_mean(seq, i)));
     MESSAGE(command_line(args), ": mean error over the last ten views ", mean, " deg; MAP to chordal mean <= ", worst,
             " deg");
-    CHECK(mean < 2.0);
+    // The chordal mean is the exact posterior's mode up to the outlier terms; its own error is this
+    // noise realization's floor (~1 degree, over 2 in ~1% of seeds), so the bound is relative to it:
+    // every filter within 1 degree of it on average (M+R with N_max = 1 discounts view 0, see above).
+    double chordal_error = 0;
+    for (std::size_t i = kViews - 10; i < kViews; ++i) chordal_error += angle_deg(chordal_mean(seq, i), truth) / 10;
+    CHECK(mean < chordal_error + 1.0);
     if (c.mean_tolerance_deg > 0) CHECK(worst < c.mean_tolerance_deg);
     // Better than the single measurements (noise ~4 degrees): the fusion works.
     double measurement_error = 0;

@@ -313,6 +313,8 @@ std::string EmOptions::validate() const {
     if (const std::string e = consensus.validate(); !e.empty()) return p + "consensus: " + e;
   if (components < 1 || components > 1000)
     return p + "components = " + std::to_string(components) + " must be in [1, 1000]";
+  if (restarts < 1 || restarts > 1000)
+    return p + "restarts = " + std::to_string(restarts) + " must be in [1, 1000]";
   if (init_samples < 64 || init_samples > (std::size_t{1} << 24))
     return p + "init_samples = " + std::to_string(init_samples) + " must be in [64, 2^24]";
   if (!(initial_uniform_weight > 0 && initial_uniform_weight < 1))
@@ -898,9 +900,9 @@ namespace {
 /// w_j min_c d(q_j, c). One hard assignment to the nearest centre, then an ML fit per cluster.
 template <class Work>
 BinghamMixture kmeans_plus_plus(Work& work, const Source& src, double total_weight, const EmOptions& o,
-                                std::uint64_t seed) {
+                                std::uint64_t seed, int restart) {
   const std::size_t n = src.size();
-  RandomStream rng(seed, kEmStreamBase);
+  RandomStream rng(seed, kEmStreamBase + static_cast<std::uint64_t>(restart));
   // Subsample: all samples if few, else stratified draws proportional to weight.
   const std::size_t m = std::min(n, o.init_samples);
   if (work.subsample.size() < m) work.subsample.resize(m);
@@ -993,10 +995,20 @@ void EmFitter::fit(QuaternionSpan<double> samples, std::span<const double> weigh
   if (options_.initialization == EmInitialization::sample_consensus) {
     initial = consensus_->fit(samples, weights, seed);
     candidates = consensus_->summary().candidates;
+    out = run(initial, samples, weights, info.total_weight);
   } else {
-    initial = kmeans_plus_plus(*work_, Source{samples, weights}, info.total_weight, options_, seed);
+    // Restarts: keep the run of the highest final log-likelihood (its summary too).
+    MixtureFitSummary best_summary;
+    for (int r = 0; r < options_.restarts; ++r) {
+      initial = kmeans_plus_plus(*work_, Source{samples, weights}, info.total_weight, options_, seed, r);
+      BinghamMixture candidate = run(initial, samples, weights, info.total_weight);
+      if (r == 0 || summary_.log_likelihood > best_summary.log_likelihood) {
+        out = std::move(candidate);
+        best_summary = summary_;
+      }
+    }
+    summary_ = best_summary;
   }
-  out = run(initial, samples, weights, info.total_weight);
   summary_.candidates = candidates;
   summary_.seconds = seconds_since(start);
 }

@@ -272,6 +272,12 @@ struct EmOptions {
   /// Bingham components to seed with EmInitialization::kmeans_plus_plus (fewer if the subsample has
   /// fewer distinct rotations). In [1, 1000].
   int components = 4;
+  /// EmInitialization::kmeans_plus_plus only: independent seedings (each its own PCG stream of the
+  /// seed), each followed by EM; the run with the highest final log-likelihood is kept (ties: the
+  /// earlier). One k-means++ seeding lands EM in a local optimum (two centres in one cluster) for a
+  /// large share of seeds — 11 of 24 (data, seed) pairs on tests/test_mixture_fit.cpp's 3-component
+  /// set —, so restarts are what makes it dependable. In [1, 1000].
+  int restarts = 1;
   /// Subsample size for k-means++ (stratified, probability proportional to weight): seeding costs
   /// components passes over it. 4096 puts ~40 samples in a 1% component. >= 64.
   std::size_t init_samples = 4096;
