@@ -426,3 +426,19 @@ TEST_CASE("MixtureMultiplier gives multiply()'s result into a reused mixture and
   dm.multiply(a, b, out);
   CHECK(out.weight(0) == doctest::Approx(a.weight(0) * b.weight(0)).epsilon(1e-12));
 }
+
+TEST_CASE("MAP: float32 ranking finds the same refined mode as float64 ranking") {
+  std::mt19937_64 rng(8703);
+  for (int trial = 0; trial < 5; ++trial) {
+    const BinghamMixture m = three_components(rng);
+    MapOptions o32, o64;
+    o64.ranking_precision = Precision::float64;
+    MapEstimator e32(o32), e64(o64);
+    const MapEstimate a = e32.estimate(m, 20 + trial), b = e64.estimate(m, 20 + trial);
+    // The same samples (same seed); the float ranking is within its error bound of the double one.
+    CHECK(std::abs(a.best_sample_log_density - b.best_sample_log_density) < 1e-3);
+    // Both refinements climb to the same maximum.
+    CHECK(angular_distance_deg(a.mode, b.mode) < 1e-5);
+    CHECK(a.log_density == doctest::Approx(b.log_density).epsilon(1e-12));
+  }
+}

@@ -25,6 +25,9 @@ std::string MapOptions::validate() const {
   if (samples < 1) return "MapOptions.samples must be >= 1 (got 0)";
   if (const std::string e = sampling.validate(); !e.empty()) return "MapOptions.sampling: " + e;
   if (const std::string e = refinement.validate(); !e.empty()) return "MapOptions.refinement: " + e;
+  if (ranking_precision != Precision::float32 && ranking_precision != Precision::float64)
+    return "MapOptions.ranking_precision must be float32 or float64 (got enum value " +
+           std::to_string(static_cast<int>(ranking_precision)) + ")";
   return {};
 }
 
@@ -155,7 +158,7 @@ MapEstimate MapEstimator::estimate(const BinghamMixture& m, std::uint64_t seed) 
   log_density_.resize(n);
   counts_.resize(m.size());
   sample(m, seed, samples_.mutable_view(), counts_, options_.sampling);
-  m.log_density(samples_.view(), std::span<double>(log_density_));
+  m.log_density(samples_.view(), std::span<double>(log_density_), options_.ranking_precision);
 
   // Arg-max; ties (and the reduction order) resolved towards the lowest index, so the result does
   // not depend on how TBB splits the range.

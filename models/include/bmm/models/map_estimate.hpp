@@ -1,7 +1,7 @@
 #pragma once
 // MAP (maximum a posteriori) orientation of a Bingham mixture, as in the paper (sec. II-B): draw
 // `samples` quaternions from the mixture (50,000 by default), evaluate log BMM at each (the SIMD
-// double kernel), keep the most probable; then, optionally, refine that sample by a local ascent
+// kernel, float arithmetic by default), keep the most probable; then, optionally, refine that sample by a local ascent
 // of log BMM on S^3.
 //
 // Refinement (refine_mode): projected Newton ascent on f(q) = log BMM(q) = log sum_i exp(e_i(q)),
@@ -53,6 +53,11 @@ struct MapOptions {
   std::size_t samples = 50000;
   /// How they are drawn (sampler, block size; see mixture_sampling.hpp).
   MixtureSamplingOptions sampling;
+  /// Arithmetic of the ranking pass (log BMM of every sample, kernel of mixture_kernel.hpp):
+  /// float32 is ~2x faster and its error (~1e-7 (sum|A| + |log F|), a few 1e-4 nats at k ~ -1000)
+  /// can only swap samples whose densities agree to that, which the refinement then climbs from
+  /// alike; float64 for an exact arg-max over the samples (e.g. without refinement).
+  Precision ranking_precision = Precision::float32;
   /// Refine the best sample by the Newton ascent above.
   bool refine = true;
   RefineOptions refinement;
@@ -82,7 +87,7 @@ struct MapEstimate {
   /// The MAP estimate (unit, w >= 0) and log BMM there (scalar double evaluation).
   Quaternion mode;
   double log_density = 0;
-  /// The most probable sample and its log BMM from the SIMD double kernel (before refinement).
+  /// The most probable sample and its log BMM from the ranking kernel (before refinement).
   Quaternion best_sample;
   double best_sample_log_density = 0;
   /// Refinement iterations (0 without refinement) and convergence (false without refinement).
@@ -92,7 +97,7 @@ struct MapEstimate {
 
 /// Owns the sample, log-density, component-count and refinement buffers and reuses them: after a
 /// first call, further calls with the same sample count and no more components do not reallocate
-/// them. (bmm::sample itself still allocates a small per-call vector of block counts.) Not
+/// them, nor does bmm::sample. Not
 /// thread-safe: one estimator per thread; each estimate() is TBB-parallel inside. The result
 /// depends on (mixture, seed, options) only, not on the thread count: the samples are
 /// deterministic (mixture_sampling.hpp), the kernel is, and ties in the arg-max go to the lowest
