@@ -14,6 +14,7 @@ option(BMM_NATIVE "Compile the SIMD kernels for the host CPU (-march=native)" ON
 option(BMM_BUILD_TESTS "Build the doctest suite" ON)
 option(BMM_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(BMM_BUILD_TOOLS "Build the bmm command-line tool" ON)
+option(BMM_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang; the fuzz preset)" OFF)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -80,4 +81,8 @@ if(BMM_BUILD_TESTS)
 endif()
 if(BMM_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(BMM_BUILD_FUZZERS)
+  enable_testing()  # tests/fuzz registers a replay of each seed corpus
+  add_subdirectory(tests/fuzz)
 endif()

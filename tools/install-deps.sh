@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Installs the Debian packages bmm builds with. Idempotent: installs only what is missing.
 set -euo pipefail
+# clang + libclang-rt-14-dev: the fuzz preset (libFuzzer, ASan, UBSan runtimes); dpkg-dev, xz-utils,
+# debian-archive-keyring: tools/tsan-tbb.sh fetches and unpacks Debian's oneTBB source package.
 packages=(cmake ninja-build g++ clang libclang-rt-14-dev
           libeigen3-dev libtbb-dev libxsimd-dev libpcg-cpp-dev libbenchmark-dev doctest-dev
-          nlohmann-json3-dev libcli11-dev)
+          nlohmann-json3-dev libcli11-dev libopenmpi-dev openmpi-bin libpng-dev
+          dpkg-dev xz-utils debian-archive-keyring)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

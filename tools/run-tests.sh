@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # The whole test suite on a fresh Debian machine: dependencies, release build + tests, the installed
-# package built into a separate consumer project, and the ASan+UBSan build + tests.
+# package built into a separate consumer project, the ASan+UBSan build + tests, the ThreadSanitizer
+# build of the TBB-parallel tests (on a TSan-built oneTBB), and a short run of every fuzzer.
 # Usage: bash tools/run-tests.sh [--no-sanitizers]
+#   BMM_CI_FUZZ_SECONDS  seconds per fuzz target (default 15; the documented long run is
+#                        `bash tools/fuzz.sh`, 600 s per target)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sanitizers=1
@@ -9,11 +12,14 @@ sanitizers=1
 
 bash tools/install-deps.sh
 jobs=$(nproc)
+stage_start=$SECONDS
+stage_done() { echo "== $1: $((SECONDS - stage_start)) s"; stage_start=$SECONDS; }
 
 echo "== release build and tests"
 cmake --preset release
 cmake --build --preset release -j "$jobs"
 ctest --preset release
+stage_done "release build and tests"
 
 echo "== install, then build a consumer against the installed package"
 prefix="$PWD/build/install"
@@ -22,11 +28,25 @@ cmake --install build/release --prefix "$prefix"
 cmake -S tests/consumer -B build/consumer -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$prefix"
 cmake --build build/consumer
 ./build/consumer/consumer
+stage_done "install and consumer"
 
 if [ "$sanitizers" = 1 ]; then
   echo "== AddressSanitizer + UndefinedBehaviorSanitizer build and tests"
   cmake --preset asan
   cmake --build --preset asan -j "$jobs"
   ctest --preset asan
+  stage_done "ASan+UBSan"
+
+  echo "== ThreadSanitizer: oneTBB from Debian's source built with TSan, then the parallel tests"
+  bash tools/tsan-tbb.sh
+  cmake --preset tsan
+  cmake --build --preset tsan -j "$jobs"  # the library and the parallel tests only (the preset's targets)
+  ctest --preset tsan
+  stage_done "ThreadSanitizer"
+
+  echo "== fuzzers (clang libFuzzer + ASan + UBSan): seed corpus replay, then ${BMM_CI_FUZZ_SECONDS:-15} s each"
+  bash tools/fuzz.sh "${BMM_CI_FUZZ_SECONDS:-15}"
+  ctest --preset fuzz  # each seed corpus replayed once more, as CTest tests
+  stage_done "fuzz"
 fi
 echo "run-tests: all passed"

@@ -2,6 +2,7 @@
 #include "bmm/io/bingham_json.hpp"
 
 #include "bmm/io/text.hpp"
+#include "printable.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -57,6 +58,7 @@ const Json& field(const Json& j, const char* name, const std::string& source) {
 
 Bingham parse_bingham_json(std::string_view text, std::string_view source_view) {
   const std::string source(source_view);
+  if (trim(text).empty()) throw Error(source + ": empty file (expected " + kFormat + ")");
   Json j;
   try {
     j = Json::parse(text);
@@ -68,7 +70,8 @@ Bingham parse_bingham_json(std::string_view text, std::string_view source_view) 
     if (const auto tag_end = message.find("] "); message.rfind("[json.exception.", 0) == 0 && tag_end != std::string::npos)
       message.erase(0, tag_end + 2);
     if (e.id == 406) message = "number out of range (" + message + ")";
-    throw Error(source + ": " + message);
+    // nlohmann quotes the last token read: raw bytes of a binary file, or megabytes of a huge string.
+    throw Error(source + ": " + detail::printable(message, 300));
   }
   if (!j.is_object()) throw Error(source + ": expected a JSON object " + kFormat + ", got " + type_name(j));
 

@@ -2,6 +2,7 @@
 #include "bmm/io/samples_csv.hpp"
 
 #include "bmm/io/text.hpp"
+#include "printable.hpp"
 
 #include <algorithm>
 #include <array>
@@ -61,7 +62,7 @@ SampleSet parse_samples_csv(std::string_view text, std::string_view source_view)
     std::size_t c = 0;
     while (c < kColumnNames.size() && kColumnNames[c] != fields[f]) ++c;
     if (c == kColumnNames.size())
-      throw Error(at(1) + "header: unknown column '" + std::string(fields[f]) + "' (expected " +
+      throw Error(at(1) + "header: unknown column '" + detail::printable(fields[f]) + "' (expected " +
                   std::string(kHeaderForm) + ")");
     if (column[c] >= 0) throw Error(at(1) + "header: column \"" + std::string(kColumnNames[c]) + "\" appears twice");
     column[c] = static_cast<int>(f);

@@ -2,6 +2,7 @@
 
 #include "bmm/io/text.hpp"
 #include "format_number.hpp"
+#include "printable.hpp"
 
 #include <algorithm>
 #include <array>
@@ -108,12 +109,12 @@ class CsvReader {
       if (c >= fields.size())
         throw Error(at() + "header: missing column " + in_quotes(names[c]) + " (expected " + header_form_ + ")");
       if (fields[c] != names[c])
-        throw Error(at() + "header: column " + std::to_string(c + 1) + " is '" + std::string(fields[c]) +
+        throw Error(at() + "header: column " + std::to_string(c + 1) + " is '" + detail::printable(fields[c]) +
                     "'; expected " + in_quotes(names[c]) + " (header " + header_form_ + ")");
     }
     if (fields.size() > names.size())
       throw Error(at() + "header: unexpected column " + std::to_string(names.size() + 1) + " '" +
-                  std::string(fields[names.size()]) + "' (expected " + header_form_ + ")");
+                  detail::printable(fields[names.size()]) + "' (expected " + header_form_ + ")");
   }
 
   /// The next data row with exactly `names.size()` fields, or false at the end. Trailing blank lines
@@ -135,7 +136,7 @@ class CsvReader {
                     std::to_string(fields_.size()) + ")");
       if (fields_.size() > names.size())
         throw Error(at() + "column " + std::to_string(names.size() + 1) + ": unexpected extra field '" +
-                    std::string(fields_[names.size()]) + "' (expected " + std::to_string(names.size()) +
+                    detail::printable(fields_[names.size()]) + "' (expected " + std::to_string(names.size()) +
                     " fields: " + header_form_ + ")");
       ++rows_;
       return true;

@@ -1,5 +1,7 @@
 #include "bmm/io/text.hpp"
 
+#include "printable.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <cerrno>
@@ -51,12 +53,13 @@ std::string describe_parse_failure(ParseStatus status, std::string_view text, st
   const auto append = [&out](std::initializer_list<std::string_view> parts) {
     for (const auto part : parts) out.append(part);
   };
+  const std::string shown = detail::printable(text);  // a field of a binary or huge file, quoted safely
   switch (status) {
     case ParseStatus::empty: append({"empty value (expected ", expected, ")"}); break;
-    case ParseStatus::out_of_range: append({"'", text, "' is out of range"}); break;
-    case ParseStatus::not_finite: append({"'", text, "' is not finite (expected ", expected, ")"}); break;
+    case ParseStatus::out_of_range: append({"'", shown, "' is out of range"}); break;
+    case ParseStatus::not_finite: append({"'", shown, "' is not finite (expected ", expected, ")"}); break;
     case ParseStatus::ok:
-    case ParseStatus::invalid: append({"'", text, "' is not ", expected}); break;
+    case ParseStatus::invalid: append({"'", shown, "' is not ", expected}); break;
   }
   return out;
 }
@@ -71,7 +74,7 @@ std::vector<double> parse_double_list(std::string_view text, std::size_t count, 
   }
   if (items.size() != count)
     throw Error(std::string(label) + ": expected " + std::to_string(count) + " comma-separated numbers, got " +
-                std::to_string(items.size()) + " in '" + std::string(text) + "'");
+                std::to_string(items.size()) + " in '" + detail::printable(text, 200) + "'");
   std::vector<double> values(count);
   for (std::size_t i = 0; i < count; ++i) {
     const auto parsed = parse_double(items[i]);
@@ -179,7 +182,8 @@ std::string format_json(std::string_view json_text) {
   Json j;
   try {
     j = Json::parse(json_text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
+    // Not only parse_error: a literal beyond the double range (1e400) is an out_of_range (406).
     throw Error(std::string("format_json: ") + e.what());
   }
   std::string out;
