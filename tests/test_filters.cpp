@@ -5,6 +5,7 @@
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/models/sampling.hpp"
+#include "bmm/models/synthetic.hpp"
 #include "test_support.hpp"
 
 #include <doctest/doctest.h>
@@ -301,4 +302,43 @@ TEST_CASE("float32 weighting costs no accuracy: its effect on MAP errors is belo
           << seed_effect << " deg");
   CHECK(precision_effect < 1.5 * seed_effect);
   CHECK(std::abs(sum32 - sum64) / 50 < 0.1);
+}
+
+TEST_CASE("view-classification sequences (synthetic bunny): MAP error over the last ten views of the paper's order") {
+  // Three seeded bunny sequences of 20 views (bmm/models/synthetic.hpp: 28 training views, a calibrated
+  // classifier), the view model with the paper's view kappa -27. The paper reports 4.74 degrees on average
+  // for its bunny (sec. III-B); the synthetic bunny is a little easier (models/synthetic.hpp), so both filters must
+  // stay well below 1.5x that.
+  ViewExperimentOptions vo = paper_view_options(ViewObject::bunny);
+  vo.sequences = 3;
+  vo.seed = 17;
+  const ViewExperiment data = generate_view_experiment(vo);
+  ViewModelOptions mo;
+  mo.directions = data.training_directions;
+  mo.view_kappa = -27;
+  const ViewClassificationModel model(mo);
+  const std::size_t D = model.direction_count();
+  double smc_sum = 0, mr_sum = 0;
+  std::size_t n = 0;
+  for (const SyntheticViewSequence& seq : data.sequences) {
+    SmcOptions so;
+    so.particles = 20000;
+    SmcFilter smc(so);
+    MultiplyReduceFilter mr;  // N_max 10
+    BinghamMixture z;
+    for (std::size_t t = 0; t < seq.size(); ++t) {
+      model.measurement_mixture(seq.cameras[t], std::span<const double>(seq.probabilities.data() + t * D, D), z);
+      smc.step(z);
+      mr.step(z);
+      if (t + 10 >= seq.size()) {
+        smc_sum += map_error_deg(smc.posterior(), seq.truth, t);
+        mr_sum += map_error_deg(mr.posterior(), seq.truth, t);
+        ++n;
+      }
+    }
+  }
+  MESSAGE("synthetic bunny, avg MAP error over the last ten views of 3 sequences: SMC " << smc_sum / n << " deg, M+R "
+          << mr_sum / n << " deg (paper: 4.74)");
+  CHECK(smc_sum / n < 1.5 * 4.74);
+  CHECK(mr_sum / n < 1.5 * 4.74);
 }
