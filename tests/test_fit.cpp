@@ -124,3 +124,19 @@ TEST_CASE("bad input is rejected with a message naming the problem") {
   CHECK_THROWS_AS(fit_concentrations({0.1, 0.1, 0.1}, o), std::invalid_argument);
   CHECK_THROWS_WITH_AS(fit_bingham(Eigen::Matrix4d::Identity()), doctest::Contains("trace 4"), std::invalid_argument);
 }
+
+TEST_CASE("fit_concentrations_with_log_normalizer: the same K, and log F at K as the normalizer computes it") {
+  const Eigen::Vector3d cases[] = {{0, 0, 0}, {-1, -1, -1}, {-10, -2, -1}, {-900, -480, -27}, {-1e5, -3, 0}, {-1e12, -1e6, -0.5}};
+  const FitOptions o{.min_kappa = kMinConcentration};
+  for (const auto& k : cases) {
+    const Eigen::Vector3d m = log_normalizer_derivatives(k).dlog_F.head<3>();
+    const ConcentrationFit f = fit_concentrations_with_log_normalizer(m, o);
+    const Eigen::Vector3d plain = fit_concentrations(m, o);
+    for (int i = 0; i < 3; ++i) CHECK(f.kappa[i] == plain[i]);  // one solve, two ways of calling it
+    // log F at the returned K, against an independent evaluation (log_normalizer alone); they may
+    // differ by rounding only (1e-14 of |log F| + 1 covers the 2.3e-14 relative accuracy of F).
+    const double direct = log_normalizer(f.kappa);
+    CHECK(std::abs(f.log_F - direct) <= 1e-13 * (1 + std::abs(direct)));
+  }
+  CHECK_THROWS_AS(fit_concentrations_with_log_normalizer(Eigen::Vector3d(0.5, 0.3, 0.3)), std::invalid_argument);
+}

@@ -7,7 +7,10 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <xsimd/xsimd.hpp>
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -28,42 +31,77 @@ Eigen::Matrix4d merged_scatter(double w_a, const Eigen::Matrix4d& S_a, double w_
   return 0.5 * (S + S.transpose());
 }
 
-/// Eigenvalues of a symmetric 4 x 4 matrix, ascending: cyclic Jacobi (~5 sweeps). Faster than
-/// Eigen's tridiagonal QR at this size (see bench/README.md), and accurate to a few ulps of each eigenvalue for the positive
-/// semi-definite scatters (a rotation is skipped only when a_pq^2 <= eps^2 |a_pp a_qq|, the
-/// criterion under which Jacobi keeps small eigenvalues to high relative accuracy).
-Eigen::Vector4d symmetric_eigenvalues(const Eigen::Matrix4d& M) {
-  double a[4][4];
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) a[i][j] = M(i, j);
+using Batch = xsimd::batch<double>;
+
+/// Eigenvalues of up to Batch::size symmetric 4 x 4 matrices at once (one per SIMD lane), each
+/// ascending: cyclic Jacobi (~5 sweeps). Faster than Eigen's tridiagonal QR at this size (see
+/// bench/README.md), and accurate to a few ulps of each eigenvalue for the positive semi-definite
+/// scatters (a rotation is skipped only when a_pq^2 <= eps^2 |a_pp a_qq|, the criterion under which
+/// Jacobi keeps small eigenvalues to high relative accuracy). A lane whose rotation is skipped gets
+/// the identity rotation (t = 0, c = 1, s = 0: every entry unchanged, exactly), and a lane whose
+/// sweep rotated nothing is unchanged by later sweeps, so each lane's result depends on its own
+/// matrix only: one matrix gives the same bits alone or among others. Every eigenvalue the reducer
+/// and merge_cost use comes from here (not inlined: one compiled sequence of operations).
+[[gnu::noinline]] void symmetric_eigenvalues_lanes(const Eigen::Matrix4d* const* M, std::size_t count, Eigen::Vector4d* out) {
+  constexpr std::size_t L = Batch::size;
+  constexpr int sym[4][4] = {{0, 1, 2, 3}, {1, 4, 5, 6}, {2, 5, 7, 8}, {3, 6, 8, 9}};
+  alignas(64) double buffer[10][L];
+  for (std::size_t l = 0; l < L; ++l) {
+    const Eigen::Matrix4d& m = *M[l < count ? l : 0];  // unused lanes repeat the first matrix
+    for (int i = 0; i < 4; ++i)
+      for (int j = i; j < 4; ++j) buffer[sym[i][j]][l] = m(i, j);
+  }
+  Batch a[10];
+  for (int e = 0; e < 10; ++e) a[e] = Batch::load_aligned(buffer[e]);
   constexpr double eps2 = 1e-32;
   // Each sweep visits the six pairs as three pairs of disjoint rotations, which do not depend on
   // each other: their divisions and square roots overlap.
   constexpr int order[6][2] = {{0, 1}, {2, 3}, {0, 2}, {1, 3}, {0, 3}, {1, 2}};
+  const Batch zero(0.0), one(1.0);
   for (int sweep = 0; sweep < 20; ++sweep) {
-    bool rotated = false;
+    auto rotated = zero != zero;  // all false
     for (const auto& pq : order) {
       const int p = pq[0], q = pq[1];
-      const double apq = a[p][q];
-      if (apq == 0 || apq * apq <= eps2 * std::abs(a[p][p] * a[q][q])) continue;
-      rotated = true;
-      const double theta = (a[q][q] - a[p][p]) / (2 * apq);
-      const double t = (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1));
-      const double c = 1 / std::sqrt(t * t + 1), s = t * c;
-      a[p][p] -= t * apq;
-      a[q][q] += t * apq;
-      a[p][q] = a[q][p] = 0;
+      Batch& app = a[sym[p][p]];
+      Batch& aqq = a[sym[q][q]];
+      Batch& apq_ref = a[sym[p][q]];
+      const Batch apq = apq_ref;
+      const auto skip = (apq == zero) | (apq * apq <= eps2 * xsimd::abs(app * aqq));
+      if (xsimd::all(skip)) continue;
+      rotated = rotated | !skip;
+      const Batch theta = (aqq - app) / (2.0 * apq);
+      const Batch t_raw = xsimd::select(theta >= zero, one, -one) / (xsimd::abs(theta) + xsimd::sqrt(theta * theta + 1.0));
+      const Batch t = xsimd::select(skip, zero, t_raw);
+      const Batch c_raw = 1.0 / xsimd::sqrt(t * t + 1.0);
+      const Batch c = xsimd::select(skip, one, c_raw), s = xsimd::select(skip, zero, t * c_raw);
+      app = app - t * apq;
+      aqq = aqq + t * apq;
+      apq_ref = xsimd::select(skip, apq, zero);
       for (int r = 0; r < 4; ++r) {
         if (r == p || r == q) continue;
-        const double arp = a[r][p], arq = a[r][q];
-        a[r][p] = a[p][r] = c * arp - s * arq;
-        a[r][q] = a[q][r] = s * arp + c * arq;
+        Batch& arp = a[sym[r][p]];
+        Batch& arq = a[sym[r][q]];
+        const Batch x = arp, y = arq;
+        arp = c * x - s * y;
+        arq = s * x + c * y;
       }
     }
-    if (!rotated) break;
+    if (!xsimd::any(rotated)) break;
   }
-  Eigen::Vector4d e(a[0][0], a[1][1], a[2][2], a[3][3]);
-  std::sort(e.data(), e.data() + 4);
+  alignas(64) double diag[4][L];
+  for (int i = 0; i < 4; ++i) a[sym[i][i]].store_aligned(diag[i]);
+  for (std::size_t l = 0; l < count; ++l) {
+    Eigen::Vector4d e(diag[0][l], diag[1][l], diag[2][l], diag[3][l]);
+    std::sort(e.data(), e.data() + 4);
+    out[l] = e;
+  }
+}
+
+/// The eigenvalues of one matrix (the same kernel and bits as among others).
+Eigen::Vector4d symmetric_eigenvalues(const Eigen::Matrix4d& M) {
+  const Eigen::Matrix4d* p = &M;
+  Eigen::Vector4d e;
+  symmetric_eigenvalues_lanes(&p, 1, &e);
   return e;
 }
 
@@ -77,18 +115,23 @@ struct PairCost {
 /// K_ab the concentrations fitted to the eigenvalues m_ab of the merged scatter. Written as two
 /// weighted differences rather than (w_a + w_b) phi - w_a H_a - w_b H_b so that a component of tiny
 /// weight contributes a tiny cost instead of the rounding error of a large difference.
-PairCost pair_cost_detail(double w_a, const Eigen::Matrix4d& S_a, double H_a, double w_b, const Eigen::Matrix4d& S_b,
-                          double H_b, const FitOptions& fit) {
+PairCost pair_cost_from_eigenvalues(double w_a, double H_a, double w_b, double H_b, Eigen::Vector4d m,
+                                    const FitOptions& fit) {
   if (!(w_a + w_b > 0)) return {};  // two zero weights: nothing to lose (zero weights are removed first)
-  const Eigen::Matrix4d S = merged_scatter(w_a, S_a, w_b, S_b);
   // The same eigenvalue normalization as fit_bingham: clamp rounding negatives, unit sum.
-  Eigen::Vector4d m = symmetric_eigenvalues(S);
   m = m.cwiseMax(0.0);
   m /= m.sum();
-  const Eigen::Vector3d k = fit_concentrations(m.head<3>(), fit);
-  const double phi = log_normalizer(k) - k.dot(m.head<3>());
+  const ConcentrationFit solved = fit_concentrations_with_log_normalizer(m.head<3>(), fit);
+  const Eigen::Vector3d& k = solved.kappa;
+  const double phi = solved.log_F - k.dot(m.head<3>());
   const double cost = w_a * (phi - H_a) + w_b * (phi - H_b);
   return {cost > 0 ? cost : 0.0, k.minCoeff() <= fit.min_kappa};  // KL >= 0: a negative value is rounding
+}
+
+PairCost pair_cost_detail(double w_a, const Eigen::Matrix4d& S_a, double H_a, double w_b, const Eigen::Matrix4d& S_b,
+                          double H_b, const FitOptions& fit) {
+  if (!(w_a + w_b > 0)) return {};
+  return pair_cost_from_eigenvalues(w_a, H_a, w_b, H_b, symmetric_eigenvalues(merged_scatter(w_a, S_a, w_b, S_b)), fit);
 }
 
 double pair_cost(double w_a, const Eigen::Matrix4d& S_a, double H_a, double w_b, const Eigen::Matrix4d& S_b,
@@ -105,44 +148,95 @@ struct ComponentView {
   double log_F;
 };
 
-/// The curvature lower bound of the header: W pi (1 - pi) |D|^4 / (2 tr(N^T N S(tbar))), with
+/// The curvature lower bound of the header, W pi (1 - pi) |D|^4 / (2 tr(N^T N S(tbar))), with
 /// E = D, u near the top eigenvector of S(tbar) (one power step from the heavier mode; any unit u is
-/// valid), c = u^T D u and N = (D - c I) + u (Mu)^T - (Mu) u^T (so N u = 0 and x^T N x = x^T D x - c).
-double curvature_bound(const ComponentView& i, const ComponentView& j) {
-  const double W = i.w + j.w;
-  if (!(W > 0)) return 0;
-  const double pi = i.w / W;
-  const double pq = (i.w / W) * (j.w / W);  // pi (1 - pi) without cancellation
-  const Eigen::Matrix4d D = i.S - j.S;
-  const double d2 = D.squaredNorm();
-  if (!(d2 > 0)) return 0;
-  const double tbar = (1 + pi) / 3;
-  const Eigen::Matrix4d Sb = (1 - tbar) * j.S + tbar * i.S;
-  Eigen::Vector4d u = i.w >= j.w ? i.mode : j.mode;
-  for (int it = 0; it < 1; ++it) {
-    const Eigen::Vector4d v = Sb * u;
-    const double norm = v.norm();
-    if (!(norm > 0)) break;
-    u = v / norm;
+/// valid), c = u^T D u and N = (D - c I) + u (Mu)^T - (Mu) u^T (so N u = 0 and x^T N x = x^T D x - c);
+/// 0 where it is not a positive finite number. One component against Batch::size partners at once
+/// (structure of arrays, one register per field: ~40 ns per pair as 4 x 4 matrix code, a few ns per
+/// pair like this). Per slot the fields are: the weight, the ten entries of the scatter S
+/// (00 01 02 03 11 12 13 22 23 33) and the mode.
+constexpr int kCurvatureFields = 15;
+
+inline Batch curvature_lanes(const Batch (&i)[kCurvatureFields], const Batch (&j)[kCurvatureFields]) {
+  // Symmetric 4 x 4 entry (r, c) from the ten stored ones.
+  constexpr int sym[4][4] = {{0, 1, 2, 3}, {1, 4, 5, 6}, {2, 5, 7, 8}, {3, 6, 8, 9}};
+  const Batch wi = i[0], wj = j[0];
+  const Batch W = wi + wj;
+  const Batch pi = wi / W;
+  const Batch pq = (wi / W) * (wj / W);
+  Batch D[10], Sb[10];
+  const Batch tbar = (1.0 + pi) / 3.0;
+  for (int e = 0; e < 10; ++e) {
+    D[e] = i[1 + e] - j[1 + e];
+    Sb[e] = (1.0 - tbar) * j[1 + e] + tbar * i[1 + e];
   }
-  const Eigen::Vector4d Du = D * u;
-  const double c = u.dot(Du);
-  const Eigen::Vector4d Mu = Du - c * u;
-  Eigen::Matrix4d N = D + u * Mu.transpose() - Mu * u.transpose();
-  N.diagonal().array() -= c;
-  const double v = (N * Sb).cwiseProduct(N).sum();  // tr(N S N^T)
-  if (!(v > 0)) return 0;
-  const double bound = W * pq * 0.5 * d2 * d2 / v;
-  return std::isfinite(bound) ? bound : 0.0;
+  const Batch d2 = D[0] * D[0] + D[4] * D[4] + D[7] * D[7] + D[9] * D[9] +
+                   2.0 * (D[1] * D[1] + D[2] * D[2] + D[3] * D[3] + D[5] * D[5] + D[6] * D[6] + D[8] * D[8]);
+  const auto heavier_i = wi >= wj;
+  Batch u[4];
+  for (int r = 0; r < 4; ++r) u[r] = xsimd::select(heavier_i, i[11 + r], j[11 + r]);
+  {  // one power step
+    Batch v[4];
+    for (int r = 0; r < 4; ++r) v[r] = Sb[sym[r][0]] * u[0] + Sb[sym[r][1]] * u[1] + Sb[sym[r][2]] * u[2] + Sb[sym[r][3]] * u[3];
+    const Batch norm = xsimd::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3]);
+    const auto ok = norm > 0.0;
+    for (int r = 0; r < 4; ++r) u[r] = xsimd::select(ok, v[r] / norm, u[r]);
+  }
+  Batch Du[4];
+  for (int r = 0; r < 4; ++r) Du[r] = D[sym[r][0]] * u[0] + D[sym[r][1]] * u[1] + D[sym[r][2]] * u[2] + D[sym[r][3]] * u[3];
+  const Batch c = u[0] * Du[0] + u[1] * Du[1] + u[2] * Du[2] + u[3] * Du[3];
+  Batch Mu[4];
+  for (int r = 0; r < 4; ++r) Mu[r] = Du[r] - c * u[r];
+  Batch N[4][4];
+  for (int r = 0; r < 4; ++r)
+    for (int q = 0; q < 4; ++q) N[r][q] = D[sym[r][q]] + u[r] * Mu[q] - Mu[r] * u[q] - (r == q ? c : Batch(0.0));
+  Batch v(0.0);  // tr(N S N^T) = sum_rq (N S)_rq N_rq
+  for (int r = 0; r < 4; ++r)
+    for (int q = 0; q < 4; ++q)
+      v += (N[r][0] * Sb[sym[0][q]] + N[r][1] * Sb[sym[1][q]] + N[r][2] * Sb[sym[2][q]] + N[r][3] * Sb[sym[3][q]]) * N[r][q];
+  const Batch bound = W * pq * 0.5 * d2 * d2 / v;
+  const auto valid = (W > 0.0) & (d2 > 0.0) & (v > 0.0) & (bound >= 0.0) & (bound < std::numeric_limits<double>::infinity());
+  return xsimd::select(valid, bound, Batch(0.0));
+}
+
+/// curvature_lanes of component `a` (fields at stride `a_stride`) against `count` partners whose
+/// fields are contiguous (field f of partner k at partners[f * stride + k]); the bounds into out[k].
+/// The tail goes through a padded copy (lanes past the end repeat partner 0), so every partner
+/// takes the same instructions.
+void curvature_bounds(const double* a, std::size_t a_stride, const double* partners, std::size_t stride, std::size_t count,
+                      double* out) {
+  constexpr std::size_t L = Batch::size;
+  Batch fa[kCurvatureFields], fb[kCurvatureFields];
+  for (int f = 0; f < kCurvatureFields; ++f) fa[f] = Batch(a[f * a_stride]);
+  std::size_t k = 0;
+  for (; k + L <= count; k += L) {
+    for (int f = 0; f < kCurvatureFields; ++f) fb[f] = Batch::load_unaligned(partners + f * stride + k);
+    curvature_lanes(fa, fb).store_unaligned(out + k);
+  }
+  if (k == count) return;
+  alignas(64) double buffer[L];
+  for (int f = 0; f < kCurvatureFields; ++f) {
+    for (std::size_t l = 0; l < L; ++l) buffer[l] = partners[f * stride + (k + l < count ? k + l : 0)];
+    fb[f] = Batch::load_aligned(buffer);
+  }
+  curvature_lanes(fa, fb).store_aligned(buffer);
+  for (std::size_t l = 0; k + l < count; ++l) out[k + l] = buffer[l];
+}
+
+/// The fields of curvature_lanes for one component.
+void curvature_fields(double w, const Eigen::Matrix4d& S, const Eigen::Vector4d& mode, double* f, std::size_t stride) {
+  const double v[kCurvatureFields] = {w,       S(0, 0), S(0, 1), S(0, 2), S(0, 3), S(1, 1), S(1, 2), S(1, 3),
+                                      S(2, 2), S(2, 3), S(3, 3), mode[0], mode[1], mode[2], mode[3]};
+  for (int k = 0; k < kCurvatureFields; ++k) f[k * stride] = v[k];
 }
 
 /// The Jensen-Shannon lower bound of the header: W [h(pi) - 2 ln 2 sqrt(pi (1 - pi)) BC].
-double jensen_shannon_bound(const ComponentView& i, const ComponentView& j) {
+/// e: the eigenvalues of (A_i + A_j) / 2, ascending.
+double jensen_shannon_from_eigenvalues(const ComponentView& i, const ComponentView& j, const Eigen::Vector4d& e) {
   const double W = i.w + j.w;
   if (!(W > 0)) return 0;
   const double p = i.w / W, q = j.w / W;
   const double h = (p > 0 ? -p * std::log(p) : 0.0) + (q > 0 ? -q * std::log(q) : 0.0);
-  const Eigen::Vector4d e = symmetric_eigenvalues(0.5 * (i.A + j.A));
   Eigen::Vector3d k = e.head<3>().array() - e[3];
   // Clamping up only raises F, hence BC: the bound stays valid.
   for (int r = 0; r < 3; ++r) k[r] = std::clamp(k[r], kMinConcentration, 0.0);
@@ -150,6 +244,10 @@ double jensen_shannon_bound(const ComponentView& i, const ComponentView& j) {
   const double bc = std::min(1.0, std::exp(log_bc));
   const double bound = W * (h - 2 * std::numbers::ln2 * std::sqrt(p * q) * bc);
   return std::isfinite(bound) ? bound : 0.0;
+}
+
+double jensen_shannon_bound(const ComponentView& i, const ComponentView& j) {
+  return jensen_shannon_from_eigenvalues(i, j, symmetric_eigenvalues(0.5 * (i.A + j.A)));
 }
 
 void check_merge_weights(double w_i, double w_j) {
@@ -215,9 +313,11 @@ double merge_cost(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j
 namespace detail {
 // For the tests (declared there): the bounds of the header on two weighted Binghams.
 double runnalls_curvature_bound(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j) {
-  const Eigen::Matrix4d S_i = b_i.scatter(), S_j = b_j.scatter(), A_i = b_i.parameter_matrix(), A_j = b_j.parameter_matrix();
-  const Eigen::Vector4d u_i = b_i.mode(), u_j = b_j.mode();
-  return curvature_bound({w_i, S_i, A_i, u_i, b_i.log_normalizer()}, {w_j, S_j, A_j, u_j, b_j.log_normalizer()});
+  double f_i[kCurvatureFields], f_j[kCurvatureFields], bound = 0;
+  curvature_fields(w_i, b_i.scatter(), b_i.mode(), f_i, 1);
+  curvature_fields(w_j, b_j.scatter(), b_j.mode(), f_j, 1);
+  curvature_bounds(f_i, 1, f_j, 1, 1, &bound);  // the reducer's own kernel
+  return bound;
 }
 double runnalls_jensen_shannon_bound(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j) {
   const Eigen::Matrix4d S_i = b_i.scatter(), S_j = b_j.scatter(), A_i = b_i.parameter_matrix(), A_j = b_j.parameter_matrix();
@@ -268,11 +368,20 @@ struct RunnallsReducer::Workspace {
     std::uint32_t a, b;
   };
   std::vector<Job> batch;
-  std::vector<Candidate> candidates;
+  // One refinement round's work (at most kBatch pairs): batch indices still to refine, and the
+  // Jensen-Shannon and exact-cost jobs of one level with their matrices and eigenvalues.
+  std::array<std::uint32_t, kBatch> pending, js_job, exact_job;
+  std::array<Eigen::Matrix4d, kBatch> js_matrix, exact_matrix;
+  std::array<Eigen::Vector4d, kBatch> js_eigen, exact_eigen;
+  std::array<const Eigen::Matrix4d*, Batch::size> matrix_ptr;
+  std::array<Candidate, kBatch + 1> top;  // the least row minima of a round, sorted
   std::vector<double> fresh;
   std::vector<std::uint32_t> scratch;
   std::vector<double> out_weights;
   std::vector<Bingham> out_components;
+  /// Per slot the curvature bound's fields (field f of slot s at f * n + s), and a merged
+  /// component's bounds against every slot.
+  std::vector<double> fields, packed_bound;
 
   std::size_t at(std::uint32_t s, std::uint32_t t) const {
     return s < t ? static_cast<std::size_t>(s) * n + t : static_cast<std::size_t>(t) * n + s;
@@ -290,22 +399,30 @@ struct RunnallsReducer::Workspace {
   /// least pair (min, max) of the row).
   void rescan(std::uint32_t s) {
     const double* row = key.data() + static_cast<std::size_t>(s) * n;
-    // Eight independent minima (one dependency chain would cost 4 cycles per entry); the keys are
-    // never NaN, so the order of the min operations does not matter.
-    double lane[8] = {kInf, kInf, kInf, kInf, kInf, kInf, kInf, kInf};
+    // One SIMD pass: per lane the least key and its first column (a lane updates only on a
+    // strictly smaller key), then the least key over the lanes and its lowest column. Columns are
+    // carried as doubles (exact below 2^53). The keys are never NaN.
+    constexpr std::size_t L = Batch::size;
+    alignas(64) double lanes[L];
+    for (std::size_t l = 0; l < L; ++l) lanes[l] = static_cast<double>(l);
+    Batch column = Batch::load_aligned(lanes), low(kInf), arg(static_cast<double>(s));
+    const Batch step(static_cast<double>(L));
     std::size_t t0 = 0;
-    for (; t0 + 8 <= n; t0 += 8)
-      for (int j = 0; j < 8; ++j) lane[j] = lane[j] < row[t0 + j] ? lane[j] : row[t0 + j];
-    for (; t0 < n; ++t0) lane[0] = lane[0] < row[t0] ? lane[0] : row[t0];
-    double low = lane[0];
-    for (int j = 1; j < 8; ++j) low = low < lane[j] ? low : lane[j];
-    std::uint32_t arg = s;
-    for (std::size_t t = 0; t < n; ++t)
-      if (row[t] == low) {
-        arg = static_cast<std::uint32_t>(t);
-        break;
-      }
-    best[s] = arg;
+    for (; t0 + L <= n; t0 += L, column += step) {
+      const Batch k = Batch::load_unaligned(row + t0);
+      const auto less = k < low;
+      low = xsimd::select(less, k, low);
+      arg = xsimd::select(less, column, arg);
+    }
+    double best_key = kInf, best_arg = static_cast<double>(s);
+    alignas(64) double low_l[L], arg_l[L];
+    low.store_aligned(low_l);
+    arg.store_aligned(arg_l);
+    for (std::size_t l = 0; l < L; ++l)
+      if (low_l[l] < best_key || (low_l[l] == best_key && low_l[l] < kInf && arg_l[l] < best_arg)) best_key = low_l[l], best_arg = arg_l[l];
+    for (; t0 < n; ++t0)
+      if (row[t0] < best_key) best_key = row[t0], best_arg = static_cast<double>(t0);
+    best[s] = static_cast<std::uint32_t>(best_arg);
   }
   /// Pair (s, t)'s key changed (both table entries already set): keeps best[s] right.
   void changed(std::uint32_t s, std::uint32_t t) {
@@ -333,9 +450,17 @@ struct RunnallsReducer::Workspace {
     log_F[s] = b.log_normalizer();
     entropy[s] = b.entropy();
     kmax[s] = -b.kappa()[0];
+    curvature_fields(w, scatter[s], mode[s], fields.data() + s, n);
+  }
+  /// The curvature bound of pair (s, t), before the margin.
+  double curvature(std::uint32_t s, std::uint32_t t) const {
+    double bound = 0;
+    curvature_bounds(fields.data() + s, n, fields.data() + t, n, 1, &bound);
+    return bound;
   }
   void reserve(std::size_t m) {
-    for (auto* v : {&weight, &entropy, &log_F, &kmax, &out_weights, &fresh}) v->reserve(m);
+    for (auto* v : {&weight, &entropy, &log_F, &kmax, &out_weights, &fresh, &packed_bound}) v->reserve(m);
+    fields.reserve(kCurvatureFields * m);
     scatter.reserve(m);
     parameter.reserve(m);
     mode.reserve(m);
@@ -344,7 +469,6 @@ struct RunnallsReducer::Workspace {
     live.reserve(m);
     best.reserve(m);
     scratch.reserve(m);
-    candidates.reserve(m);
     key.reserve(m * m);
     lower.reserve(m * m);
     level.reserve(m * m);
@@ -406,6 +530,7 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
   w.reserve(n);
   w.n = n;
   for (auto* v : {&w.weight, &w.entropy, &w.log_F, &w.kmax}) v->resize(n);
+  w.fields.resize(kCurvatureFields * n);
   w.scatter.resize(n);
   w.parameter.resize(n);
   w.mode.resize(n);
@@ -428,10 +553,11 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1), [&](const tbb::blocked_range<std::size_t>& rows) {
       for (std::size_t s = rows.begin(); s != rows.end(); ++s) {
         w.key[s * n + s] = Workspace::kInf;
+        double* row = w.key.data() + s * n;
+        curvature_bounds(w.fields.data() + s, n, w.fields.data() + s + 1, n, n - s - 1, row + s + 1);
         for (std::size_t t = s + 1; t < n; ++t) {
-          const auto a = static_cast<std::uint32_t>(s), b = static_cast<std::uint32_t>(t);
-          const double bound = std::max(0.0, curvature_bound(w.view(a), w.view(b)) - w.margin(a, b));
-          w.key[s * n + t] = w.key[t * n + s] = w.lower[s * n + t] = bound;
+          const double bound = std::max(0.0, row[t] - w.margin(static_cast<std::uint32_t>(s), static_cast<std::uint32_t>(t)));
+          row[t] = w.key[t * n + s] = w.lower[s * n + t] = bound;
         }
       }
     });
@@ -446,63 +572,101 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
     // The rows' least pairs in the full greedy's order (each pair once). If the first is an exact
     // cost it is no larger than any key, hence than any cost: the next merge. Otherwise refine the
     // bounds that come before the first exact cost (at most kBatch, in parallel) and look again.
-    w.candidates.clear();
+    // One pass keeps the least kBatch + 1 row minima, sorted (insertion: most are rejected by one
+    // comparison with the last kept), cut after the first exact cost (nothing behind it is needed).
+    // Invariant: top[0, kept) is the sorted prefix of the minima seen so far, up to its first exact
+    // cost (then last) and at most kBatch + 1 long.
+    constexpr std::size_t cap = Workspace::kBatch + 1;
+    std::size_t kept = 0;
+    Workspace::Candidate* top = w.top.data();
+    auto exact = [&](const Workspace::Candidate& c) { return w.level[w.at(c.a, c.b)] == Workspace::kExact; };
     for (const std::uint32_t s : w.live) {
       const Workspace::Candidate c = w.row_min(s);
       const std::uint32_t other = c.a == s ? c.b : c.a;
-      if (c.a == s || w.best[other] != s) w.candidates.push_back(c);  // listed by its lower slot's row when both agree
+      if (!(c.a == s || w.best[other] != s)) continue;  // listed by its lower slot's row when both agree
+      if (kept > 0 && (kept == cap || exact(top[kept - 1])) && !Workspace::before(c, top[kept - 1])) continue;
+      std::size_t r = kept < cap ? kept++ : kept - 1;  // full: the last one goes
+      for (; r > 0 && Workspace::before(c, top[r - 1]); --r) top[r] = top[r - 1];
+      top[r] = c;
+      if (exact(c)) kept = r + 1;
     }
-    const std::size_t head = std::min(w.candidates.size(), 2 * Workspace::kBatch);
-    if (head < w.candidates.size())
-      std::nth_element(w.candidates.begin(), w.candidates.begin() + head, w.candidates.end(), Workspace::before);
-    std::sort(w.candidates.begin(), w.candidates.begin() + head, Workspace::before);
     w.batch.clear();
     std::size_t k_next = 0;  // the first candidate not refined: refining a pair past it is enough
-    for (; k_next < head && w.batch.size() < Workspace::kBatch; ++k_next) {
-      const Workspace::Candidate& c = w.candidates[k_next];
+    for (; k_next < kept && w.batch.size() < Workspace::kBatch; ++k_next) {
+      const Workspace::Candidate& c = top[k_next];
       if (w.level[w.at(c.a, c.b)] == Workspace::kExact) break;
       w.batch.push_back({c.a, c.b, 0, 0});
     }
-    const Workspace::Candidate threshold =
-        k_next < w.candidates.size() ? w.candidates[k_next] : Workspace::Candidate{Workspace::kInf, 0, 0};
+    const Workspace::Candidate threshold = k_next < kept ? top[k_next] : Workspace::Candidate{Workspace::kInf, 0, 0};
     if (!w.batch.empty()) {
-      // Each pair refined to its next level (distinct pairs: no races).
-      auto refine = [&](std::size_t k) {
-        const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
-        const std::size_t id = static_cast<std::size_t>(a) * n + b;
-        const std::uint8_t level = w.level[id];
-        double key;
-        if (level == 0) {
-          key = w.lower[id] = std::max(w.lower[id], curvature_bound(w.view(a), w.view(b)) - w.margin(a, b));
-        } else if (level == 1) {
-          key = w.lower[id] = std::max(w.lower[id], jensen_shannon_bound(w.view(a), w.view(b)) - w.margin(a, b));
-        } else {
-          const PairCost c = pair_cost_detail(w.weight[a], w.scatter[a], w.entropy[a], w.weight[b], w.scatter[b],
-                                              w.entropy[b], fit);
-          key = c.cost;
-          if (!c.clamped) w.lower[id] = std::max(w.lower[id], c.cost - w.margin(a, b));
+      // Each pair refined until exact or behind `threshold` (then it would not come to the front
+      // next), level by level over the batch, so that the eigenvalue problems of a level are solved
+      // Batch::size at a time; the concentration fits of the exact costs are TBB-parallel (distinct
+      // pairs: no races). Which pairs are refined, and how far, depends on the keys alone.
+      constexpr std::size_t L = Batch::size;
+      std::size_t pending = w.batch.size();
+      for (std::size_t k = 0; k < pending; ++k) w.pending[k] = static_cast<std::uint32_t>(k);
+      while (pending > 0) {
+        std::size_t n_js = 0, n_exact = 0;
+        for (std::size_t r = 0; r < pending; ++r) {
+          const std::uint32_t k = w.pending[r];
+          const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+          const std::size_t id = static_cast<std::size_t>(a) * n + b;
+          if (w.level[id] == 0) {  // the curvature bound
+            w.set_key(a, b, w.lower[id] = std::max(w.lower[id], w.curvature(a, b) - w.margin(a, b)));
+            w.level[id] = 1;
+            ++w.batch[k].bounds;
+          } else if (w.level[id] == 1) {  // the Jensen-Shannon bound: eigenvalues of (A_a + A_b) / 2
+            w.js_job[n_js] = k;
+            w.js_matrix[n_js++] = 0.5 * (w.parameter[a] + w.parameter[b]);
+          } else {  // the exact cost: eigenvalues of the merged scatter
+            w.exact_job[n_exact] = k;
+            w.exact_matrix[n_exact++] = merged_scatter(w.weight[a], w.scatter[a], w.weight[b], w.scatter[b]);
+          }
         }
-        w.set_key(a, b, key);
-        w.level[id] = static_cast<std::uint8_t>(level + 1);
-      };
-      // Refined until exact or behind `threshold` (then it would not come to the front next).
-      auto refine_all = [&](std::size_t k) {
-        const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
-        do {
-          refine(k);
-          if (w.level[w.at(a, b)] == Workspace::kExact) ++w.batch[k].exact;
-          else ++w.batch[k].bounds;
-        } while (w.level[w.at(a, b)] != Workspace::kExact && !Workspace::before(threshold, {w.full(a, b), a, b}));
-      };
-      // Curvature bounds alone are too cheap (~40 ns) to be worth a parallel dispatch.
-      const bool cheap = std::all_of(w.batch.begin(), w.batch.end(),
-                                     [&](const Workspace::Job& j) { return w.level[w.at(j.a, j.b)] == 0; });
-      if (cheap || w.batch.size() == 1) {
-        for (std::size_t k = 0; k < w.batch.size(); ++k) refine_all(k);
-      } else {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, w.batch.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
-          for (std::size_t k = r.begin(); k != r.end(); ++k) refine_all(k);
-        });
+        for (std::size_t r = 0; r < n_js; r += L) {
+          const std::size_t m = std::min(L, n_js - r);
+          for (std::size_t l = 0; l < m; ++l) w.matrix_ptr[l] = &w.js_matrix[r + l];
+          symmetric_eigenvalues_lanes(w.matrix_ptr.data(), m, w.js_eigen.data() + r);
+        }
+        for (std::size_t r = 0; r < n_exact; r += L) {
+          const std::size_t m = std::min(L, n_exact - r);
+          for (std::size_t l = 0; l < m; ++l) w.matrix_ptr[l] = &w.exact_matrix[r + l];
+          symmetric_eigenvalues_lanes(w.matrix_ptr.data(), m, w.exact_eigen.data() + r);
+        }
+        for (std::size_t r = 0; r < n_js; ++r) {
+          const std::uint32_t k = w.js_job[r];
+          const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+          const std::size_t id = static_cast<std::size_t>(a) * n + b;
+          const double bound = jensen_shannon_from_eigenvalues(w.view(a), w.view(b), w.js_eigen[r]) - w.margin(a, b);
+          w.set_key(a, b, w.lower[id] = std::max(w.lower[id], bound));
+          w.level[id] = 2;
+          ++w.batch[k].bounds;
+        }
+        auto exact = [&](std::size_t r) {
+          const std::uint32_t k = w.exact_job[r];
+          const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+          const std::size_t id = static_cast<std::size_t>(a) * n + b;
+          const PairCost c = pair_cost_from_eigenvalues(w.weight[a], w.entropy[a], w.weight[b], w.entropy[b], w.exact_eigen[r], fit);
+          if (!c.clamped) w.lower[id] = std::max(w.lower[id], c.cost - w.margin(a, b));
+          w.set_key(a, b, c.cost);
+          w.level[id] = Workspace::kExact;
+          ++w.batch[k].exact;
+        };
+        if (n_exact > 1) {
+          tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n_exact, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) exact(i);
+          });
+        } else if (n_exact == 1) {
+          exact(0);
+        }
+        std::size_t next = 0;
+        for (std::size_t r = 0; r < pending; ++r) {
+          const std::uint32_t k = w.pending[r];
+          const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+          if (w.level[w.at(a, b)] != Workspace::kExact && !Workspace::before(threshold, {w.full(a, b), a, b})) w.pending[next++] = k;
+        }
+        pending = next;
       }
       for (const Workspace::Job& job : w.batch) {
         summary.cost_evaluations += job.exact;
@@ -512,8 +676,8 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
       }
       continue;
     }
-    const std::uint32_t a = w.candidates.front().a, b = w.candidates.front().b;  // exact: the next merge
-    const double c = w.candidates.front().key;
+    const std::uint32_t a = top[0].a, b = top[0].b;  // exact: the next merge
+    const double c = top[0].key;
 
     // Merge b into a: the moment match, then the fitted Bingham's own scatter and entropy, so that
     // later costs are exact KL sums for the component the mixture actually holds.
@@ -542,20 +706,27 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
     w.set_slot(a, w_ab, merged);
     w.weight[b] = 0;
     for (std::uint32_t t = 0; t < n; ++t) w.set_key(b, t, Workspace::kInf);  // b is dead
-    // With the new pair's curvature bound (~40 ns each; computed now rather than when the pair
-    // comes to the front: refining one at a time costs two row scans per pair).
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, L, options_.grain_size), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t k = r.begin(); k != r.end(); ++k) {
-        const std::uint32_t t = w.live[k];
-        if (t == a) continue;
-        const std::size_t id = w.at(a, t);
-        const double m = w.margin(a, t);
-        const double bound = std::max({0.0, w.fresh[k] - m, curvature_bound(w.view(a), w.view(t)) - m});
-        w.lower[id] = bound;
-        w.level[id] = 1;
-        w.set_key(a, t, bound);
-      }
-    });
+    // With the new pair's curvature bound (a few ns each in SIMD; computed now rather than when the
+    // pair comes to the front: refining one at a time costs two row scans per pair), against every
+    // slot (contiguous fields; the dead slots' bounds, of stale but finite fields, are not used).
+    w.packed_bound.resize(n);
+    if (n <= options_.grain_size) {
+      curvature_bounds(w.fields.data() + a, n, w.fields.data(), n, n, w.packed_bound.data());
+    } else {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, options_.grain_size), [&](const tbb::blocked_range<std::size_t>& r) {
+        curvature_bounds(w.fields.data() + a, n, w.fields.data() + r.begin(), n, r.size(), w.packed_bound.data() + r.begin());
+      });
+    }
+    for (std::size_t k = 0; k < L; ++k) {
+      const std::uint32_t t = w.live[k];
+      if (t == a) continue;
+      const std::size_t id = w.at(a, t);
+      const double m = w.margin(a, t);
+      const double bound = std::max({0.0, w.fresh[k] - m, w.packed_bound[t] - m});
+      w.lower[id] = bound;
+      w.level[id] = 1;
+      w.set_key(a, t, bound);
+    }
     summary.bound_evaluations += L - 1;
     for (const std::uint32_t t : w.live) {
       if (t == a) continue;

@@ -30,6 +30,9 @@
 // Branches: (s + lambda_i)^{-1/2} is the principal branch of each factor. For Im s > 0 every
 // arg(s + lambda_i) lies in (0, pi), so the product of a pair has its half-argument in (0, pi): take
 // the principal square root of the pair's product and flip its sign if its imaginary part is negative.
+//
+// Speed: the 14 nodes are evaluated Batch::size at a time in SIMD registers (two AVX-512 blocks),
+// log F, gradient and Hessian in ~0.1 us; the nodes past the 14th repeat the last with weight 0.
 #include "bmm/kernels/normalizer.hpp"
 
 #include "format_number.hpp"
@@ -40,6 +43,8 @@
 #include <numbers>
 #include <string>
 #include <stdexcept>
+
+#include <xsimd/xsimd.hpp>
 
 namespace bmm {
 namespace {
@@ -72,32 +77,6 @@ const TalbotContour& contour() {
   return c;
 }
 
-// std::complex's division and sqrt take libgcc's fully IEEE-careful paths (__divdc3, csqrt), several
-// times slower than needed: every value here is finite and far from overflow (|s + lambda| < 1e160).
-inline cplx mul(cplx a, cplx b) {
-  return {a.real() * b.real() - a.imag() * b.imag(), a.real() * b.imag() + a.imag() * b.real()};
-}
-inline cplx inverse(cplx a) {
-  const double d = 1.0 / (a.real() * a.real() + a.imag() * a.imag());
-  return {a.real() * d, -a.imag() * d};
-}
-inline cplx div(cplx a, cplx b) { return mul(a, inverse(b)); }
-
-// sqrt of the product of two factors whose arguments lie in (0, pi), on the branch whose argument
-// is half the sum, i.e. with a non-negative imaginary part. Cancellation-free in both half-planes.
-inline cplx pair_sqrt(cplx a, cplx b) {
-  const cplx w = mul(a, b);
-  const double x = w.real(), y = w.imag();
-  const double r = std::sqrt(x * x + y * y);
-  if (x >= 0) {
-    const double re = std::sqrt(0.5 * (r + x));
-    const double im = 0.5 * y / re;
-    return im < 0 ? cplx(-re, -im) : cplx(re, im);
-  }
-  const double im = std::sqrt(0.5 * (r - x));  // the branch with Im >= 0
-  return {0.5 * y / im, im};
-}
-
 void check_concentrations(const Eigen::Vector3d& kappa) {
   for (int i = 0; i < 3; ++i) {
     if (!(kappa[i] >= kMinConcentration && kappa[i] <= 0)) {  // also false for NaN
@@ -117,62 +96,125 @@ double log_of_positive(double F) {
   return std::log(F);
 }
 
+// The nodes in SIMD registers, structure of arrays: lane j of block b is node b * W + j; the lanes
+// past the 14th repeat the last node with weight 0 (they add exact zeros: every value is finite).
+using Batch = xsimd::batch<double>;
+constexpr std::size_t kLanes = Batch::size;
+constexpr std::size_t kBlocks = (kHalfNodes + kLanes - 1) / kLanes;
+
+struct ContourBlocks {
+  alignas(64) double s_re[kBlocks * kLanes], s_im[kBlocks * kLanes];
+  alignas(64) double w_re[kBlocks * kLanes], w_im[kBlocks * kLanes];
+  ContourBlocks() {
+    const TalbotContour& c = contour();
+    for (std::size_t k = 0; k < kBlocks * kLanes; ++k) {
+      const std::size_t node = k < kHalfNodes ? k : kHalfNodes - 1;
+      s_re[k] = c.s[node].real();
+      s_im[k] = c.s[node].imag();
+      w_re[k] = k < kHalfNodes ? c.weight[node].real() : 0.0;
+      w_im[k] = k < kHalfNodes ? c.weight[node].imag() : 0.0;
+    }
+  }
+};
+
+const ContourBlocks& blocks() {
+  static const ContourBlocks b;
+  return b;
+}
+
+// Complex numbers as (re, im) register pairs. std::complex's division and sqrt would take libgcc's
+// fully IEEE-careful paths (__divdc3, csqrt), several times slower than needed: every value here is
+// finite and far from overflow (|s + lambda| < 1e160).
+struct CBatch {
+  Batch re, im;
+};
+inline CBatch mul(const CBatch& a, const CBatch& b) {
+  return {a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re};
+}
+inline CBatch inverse(const CBatch& a) {
+  const Batch d = 1.0 / (a.re * a.re + a.im * a.im);
+  return {a.re * d, -(a.im * d)};
+}
+// sqrt of the product of two factors whose arguments lie in (0, pi), on the branch whose argument
+// is half the sum, i.e. with a non-negative imaginary part; cancellation-free in both half-planes:
+// with w = x + i y, r = |w|, t = sqrt((r + |x|) / 2): for x >= 0 the root is (t, y / 2t), negated
+// if that has a negative imaginary part; for x < 0 it is (y / 2t, t). Selects, not branches.
+inline CBatch pair_sqrt(const CBatch& a, const CBatch& b) {
+  const CBatch w = mul(a, b);
+  const Batch r = xsimd::sqrt(w.re * w.re + w.im * w.im);
+  const auto right = w.re >= 0.0;
+  const Batch t = xsimd::sqrt(0.5 * (r + xsimd::abs(w.re)));
+  const Batch other = 0.5 * w.im / t;
+  const auto flip = other < 0.0;
+  return {xsimd::select(right, xsimd::select(flip, -t, t), other),
+          xsimd::select(right, xsimd::select(flip, -other, other), t)};
+}
+
+// One block's e^{s} s' (2/N) G(s), and the shifted nodes s + lambda_i.
+struct BlockTerms {
+  CBatch g;
+  CBatch shifted[3];
+};
+inline BlockTerms block_terms(const ContourBlocks& c, std::size_t b, const double (&lambda)[3]) {
+  BlockTerms out;
+  const Batch s_re = Batch::load_aligned(c.s_re + b * kLanes), s_im = Batch::load_aligned(c.s_im + b * kLanes);
+  for (int i = 0; i < 3; ++i) out.shifted[i] = {s_re + lambda[i], s_im};
+  const CBatch weight{Batch::load_aligned(c.w_re + b * kLanes), Batch::load_aligned(c.w_im + b * kLanes)};
+  out.g = mul(weight, inverse(mul(pair_sqrt(out.shifted[0], out.shifted[1]), pair_sqrt(out.shifted[2], {s_re, s_im}))));
+  return out;
+}
+
 }  // namespace
 
 double log_normalizer(const Eigen::Vector3d& kappa) {
   check_concentrations(kappa);
-  const TalbotContour& c = contour();
-  const double l1 = -kappa[0], l2 = -kappa[1], l3 = -kappa[2];
-  double sum = 0;
-  for (int k = 0; k < kHalfNodes; ++k) {
-    const cplx s = c.s[k];
-    const cplx g = div(c.weight[k], mul(pair_sqrt(s + l1, s + l2), pair_sqrt(s + l3, s)));
-    sum += g.imag();
-  }
-  return log_of_positive(kTwoPiSquared * sum);
+  const ContourBlocks& c = blocks();
+  const double lambda[3] = {-kappa[0], -kappa[1], -kappa[2]};
+  Batch f(0.0);
+  for (std::size_t b = 0; b < kBlocks; ++b) f += block_terms(c, b, lambda).g.im;
+  return log_of_positive(kTwoPiSquared * xsimd::hadd(f));
 }
 
 NormalizerDerivatives log_normalizer_derivatives(const Eigen::Vector3d& kappa, bool with_hessian) {
   check_concentrations(kappa);
-  const TalbotContour& c = contour();
-  const std::array<double, 4> lambda{-kappa[0], -kappa[1], -kappa[2], 0.0};
+  const ContourBlocks& c = blocks();
+  const double lambda[3] = {-kappa[0], -kappa[1], -kappa[2]};
 
-  // Accumulate F, dF/dz_i and (optionally) d2F/dz_i dz_j, all up to the common factor 2 pi^2.
-  double f = 0;
-  std::array<double, 3> df{};
-  Eigen::Matrix3d d2f = Eigen::Matrix3d::Zero();
-  for (int k = 0; k < kHalfNodes; ++k) {
-    const cplx s = c.s[k];
-    std::array<cplx, 4> shifted;
-    for (int i = 0; i < 4; ++i) shifted[i] = s + lambda[i];
-    const cplx g = div(c.weight[k], mul(pair_sqrt(shifted[0], shifted[1]), pair_sqrt(shifted[2], shifted[3])));
-    f += g.imag();
-    std::array<cplx, 3> inv;
+  // Accumulate F, dF/dz_i and (optionally) d2F/dz_i dz_j, all up to the common factor 2 pi^2; F
+  // exactly as log_normalizer does (the same bits).
+  Batch f(0.0), df[3] = {Batch(0.0), Batch(0.0), Batch(0.0)};
+  Batch d2f[6] = {Batch(0.0), Batch(0.0), Batch(0.0), Batch(0.0), Batch(0.0), Batch(0.0)};  // 00 11 22 01 02 12
+  for (std::size_t b = 0; b < kBlocks; ++b) {
+    const BlockTerms t = block_terms(c, b, lambda);
+    f += t.g.im;
+    CBatch gi[3], inv[3];
     for (int i = 0; i < 3; ++i) {
-      inv[i] = inverse(shifted[i]);
-      df[i] += 0.5 * mul(g, inv[i]).imag();
+      inv[i] = inverse(t.shifted[i]);
+      gi[i] = mul(t.g, inv[i]);
+      df[i] += 0.5 * gi[i].im;
     }
     if (with_hessian) {
-      for (int i = 0; i < 3; ++i) {
-        d2f(i, i) += 0.75 * mul(g, mul(inv[i], inv[i])).imag();
-        for (int j = i + 1; j < 3; ++j) d2f(i, j) += 0.25 * mul(g, mul(inv[i], inv[j])).imag();
-      }
+      for (int i = 0; i < 3; ++i) d2f[i] += 0.75 * mul(gi[i], inv[i]).im;
+      d2f[3] += 0.25 * mul(gi[0], inv[1]).im;
+      d2f[4] += 0.25 * mul(gi[0], inv[2]).im;
+      d2f[5] += 0.25 * mul(gi[1], inv[2]).im;
     }
   }
 
   NormalizerDerivatives out;
-  out.log_F = log_of_positive(kTwoPiSquared * f);
-  for (int i = 0; i < 3; ++i) out.dlog_F[i] = df[i] / f;
+  const double F = xsimd::hadd(f);
+  out.log_F = log_of_positive(kTwoPiSquared * F);
+  for (int i = 0; i < 3; ++i) out.dlog_F[i] = xsimd::hadd(df[i]) / F;
   // The four moments sum to one; the fourth (the mode's, >= 1/4) loses nothing by the subtraction.
   out.dlog_F[3] = 1.0 - out.dlog_F[0] - out.dlog_F[1] - out.dlog_F[2];
   out.hess_log_F.setZero();
   if (with_hessian) {
-    for (int i = 0; i < 3; ++i) {
-      for (int j = i; j < 3; ++j) {
-        const double h = d2f(i, j) / f - out.dlog_F[i] * out.dlog_F[j];
-        out.hess_log_F(i, j) = h;
-        out.hess_log_F(j, i) = h;
-      }
+    constexpr int row[6] = {0, 1, 2, 0, 0, 1}, col[6] = {0, 1, 2, 1, 2, 2};
+    for (int e = 0; e < 6; ++e) {
+      const int i = row[e], j = col[e];
+      const double h = xsimd::hadd(d2f[e]) / F - out.dlog_F[i] * out.dlog_F[j];
+      out.hess_log_F(i, j) = h;
+      out.hess_log_F(j, i) = h;
     }
     // Rows of the Hessian sum to zero (the moments sum to one): this fills the z4 row and column
     // without the cancellation a direct E[x4^4] - m4^2 would suffer when m4 ~ 1.

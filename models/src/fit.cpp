@@ -25,12 +25,34 @@ std::string FitOptions::validate() const {
   return {};
 }
 
+namespace {
+/// x = A^-1 b for a symmetric 3 x 3 A by LDL^T without pivoting (a few ns; Eigen's pivoting LDLT
+/// costs as much as a normalizer evaluation). The Hessian of log F is a covariance matrix, positive
+/// definite; false (x unspecified) when a pivot is not positive, e.g. after cancellation in a nearly
+/// singular Hessian: the caller then uses the pivoting LDLT.
+bool solve_positive_definite(const Eigen::Matrix3d& A, const Eigen::Vector3d& b, Eigen::Vector3d& x) {
+  const double d0 = A(0, 0);
+  if (!(d0 > 0)) return false;
+  const double l10 = A(1, 0) / d0, l20 = A(2, 0) / d0;
+  const double d1 = A(1, 1) - l10 * A(1, 0);
+  if (!(d1 > 0)) return false;
+  const double l21 = (A(2, 1) - l20 * A(1, 0)) / d1;
+  const double d2 = A(2, 2) - l20 * A(2, 0) - l21 * l21 * d1;
+  if (!(d2 > 0)) return false;
+  const double y0 = b[0], y1 = b[1] - l10 * y0, y2 = b[2] - l20 * y0 - l21 * y1;
+  x[2] = y2 / d2;
+  x[1] = y1 / d1 - l21 * x[2];
+  x[0] = y0 / d0 - l10 * x[1] - l20 * x[2];
+  return std::isfinite(x[0]) && std::isfinite(x[1]) && std::isfinite(x[2]);
+}
+}  // namespace
+
 // Projected Newton on the convex objective phi(K) = log F(K) - sum_i k_i m_i over the box
 // [min_kappa, 0]^3, whose gradient dlogF/dk - m vanishes at the maximum-likelihood K. The Hessian is
 // the exact Cov[(v_i.x)^2, (v_j.x)^2] of the normalizer; a backtracking line search makes every step
 // decrease phi, so it converges from any start; coordinates pinned at a bound by their gradient are
 // held there (degenerate scatter: m_i -> 0 drives k_i to min_kappa).
-Eigen::Vector3d fit_concentrations(const Eigen::Vector3d& m, const FitOptions& options) {
+ConcentrationFit fit_concentrations_with_log_normalizer(const Eigen::Vector3d& m, const FitOptions& options) {
   if (const std::string err = options.validate(); !err.empty()) throw std::invalid_argument(err);
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(m[i]) || m[i] < 0 || m[i] > 1)
@@ -71,7 +93,7 @@ Eigen::Vector3d fit_concentrations(const Eigen::Vector3d& m, const FitOptions& o
     std::array<bool, 3> free{};
     for (int i = 0; i < 3; ++i) free[i] = !((k[i] <= lo && g[i] > 0) || (k[i] >= 0 && g[i] < 0));
     const double r0 = residual(d, free);
-    if (r0 <= options.tolerance) return k;
+    if (r0 <= options.tolerance) return {k, d.log_F};
 
     Eigen::Vector3d step = Eigen::Vector3d::Zero();
     {
@@ -82,7 +104,8 @@ Eigen::Vector3d fit_concentrations(const Eigen::Vector3d& m, const FitOptions& o
           if (free[i] && free[j]) Hf(i, j) = H(i, j);
       for (int i = 0; i < 3; ++i)
         if (free[i]) gf[i] = g[i];
-      step = -Hf.ldlt().solve(gf);
+      if (!solve_positive_definite(Hf, gf, step)) step = Hf.ldlt().solve(gf);
+      step = -step;
     }
     // Backtracking: accept a step that satisfies Armijo on phi, or that shrinks the moment residual.
     // Near the optimum phi changes by less than its own rounding (log F is accurate to ~1e-14), so
@@ -97,12 +120,16 @@ Eigen::Vector3d fit_concentrations(const Eigen::Vector3d& m, const FitOptions& o
       dn = log_normalizer_derivatives(next, true);
       if (dn.log_F - next.dot(m) <= phi0 + 1e-4 * t * slope || residual(dn, free) < r0) break;
     }
-    if ((next - k).cwiseAbs().maxCoeff() <= 1e-15 * (1.0 + k.cwiseAbs().maxCoeff())) return next;
+    if ((next - k).cwiseAbs().maxCoeff() <= 1e-15 * (1.0 + k.cwiseAbs().maxCoeff())) return {next, dn.log_F};
     k = next;
     d = dn;
   }
   throw std::runtime_error("fit: Newton did not converge in " + std::to_string(options.max_iterations) +
                            " iterations for m = " + format_number(m[0]) + ", " + format_number(m[1]) + ", " + format_number(m[2]));
+}
+
+Eigen::Vector3d fit_concentrations(const Eigen::Vector3d& m, const FitOptions& options) {
+  return fit_concentrations_with_log_normalizer(m, options).kappa;
 }
 
 Bingham fit_bingham(const Eigen::Matrix4d& scatter, const FitOptions& options) {

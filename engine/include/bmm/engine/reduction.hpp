@@ -34,13 +34,14 @@
 //     Var_t(x^T E x) <= tr(N^T N S(t)) (N = E - c I + J, J antisymmetric, chosen with N u = 0 for
 //     a unit u near the mode: Cauchy-Schwarz), the Green's function of [0, 1] gives
 //         cost >= W pi (1 - pi) |D|_F^4 / (2 tr(N^T N S(tbar))),   tbar = (1 + pi) / 3.
-//     ~40 ns; computed for every pair. Tight when the pair differs in its modes, loose (by ~1/|k|)
-//     when it differs only in shape.
+//     Computed for every pair, one component against 8 partners at once in SIMD (AVX-512: ~5 ns a
+//     pair; ~40 ns as scalar 4 x 4 matrix code). Tight when the pair differs in its modes, loose
+//     (by ~1/|k|) when it differs only in shape.
 //   - Jensen-Shannon: G(S_ij) >= H((w_i B_i + w_j B_j) / W) (that mixture has scatter S_ij), so the
 //     cost >= W JS_pi(B_i, B_j) >= W [h(pi) - 2 ln 2 sqrt(pi (1 - pi)) BC], h the binary entropy and
 //     BC = Int sqrt(B_i B_j) = F((A_i + A_j) / 2) / sqrt(F_i F_j) (binary entropy <= 2 ln 2
-//     sqrt(p (1 - p))). One eigenvalue problem and one log F, ~0.3 us: only for pairs that reach
-//     the top of the heap.
+//     sqrt(p (1 - p))). One eigenvalue problem and one log F, ~0.1 us: only for pairs that reach
+//     the front.
 //   - after a merge of X and Y (cost c_XY) into N, for every other Z:
 //         cost(N, Z) >= max(cost(X, Z), cost(Y, Z)) - c_XY,
 //     because the three-way cost Phi(XYZ) - Phi(X) - Phi(Y) - Phi(Z) (Phi = W G(S)) equals
@@ -52,9 +53,13 @@
 //   fit ended at min_kappa is not used in the merge bound. tests/test_reduction_lazy.cpp checks the
 //   bounds against exact costs and numeric integrals, and the result against a plain O(n^3) greedy,
 //   bit for bit. Refinements are done in batches (the first up to 16 rows' least pairs before the
-//   first exact cost), TBB-parallel; which pairs are refined depends on the keys alone, so the
-//   result and the counts do not depend on the thread count. Measured on the M+R step (28-component
-//   view measurement x 10-component prior, 280 -> 10): 1.8k exact costs instead of 78k.
+//   first exact cost), level by level: the 4 x 4 eigenvalue problems of a level (Jacobi) 8 at a
+//   time in SIMD lanes (each lane's result depends on its own matrix only: the same bits as alone,
+//   which is what merge_cost computes), the concentration fits TBB-parallel; which pairs are
+//   refined depends on the keys alone, so the result and the counts do not depend on the thread
+//   count. Measured on the M+R step (28-component view measurement x 10-component prior,
+//   280 -> 10): 1.8k exact costs and ~9k Jensen-Shannon bounds instead of 78k exact costs; ~7 ms
+//   of CPU (bench/README.md, Engine stages).
 //   The merge costs telescope: their sum is sum_c W_c H(B_c) - sum_l w_l H(B_l) over the final
 //   components c and the input components l, which equals sum_l w_l KL(B_l || B_c(l)) when every B_c
 //   is the moment match of the inputs merged into it, and then bounds KL(input || output) by joint
@@ -194,8 +199,9 @@ struct RunnallsOptions {
   /// FitOptions' -1e5, so that merging peaked components (|k| > 1e5, allowed by Bingham) does not
   /// flatten them.
   FitOptions fit{.min_kappa = kMinConcentration};
-  /// Curvature bounds per TBB task (each ~40 ns). >= 1.
-  std::size_t grain_size = 64;
+  /// Curvature bounds per TBB task after a merge (SIMD, a few ns each): a merged component with at
+  /// most this many partners gets its new row of bounds on the calling thread. >= 1.
+  std::size_t grain_size = 2048;
 
   /// Empty if valid, otherwise what is wrong.
   std::string validate() const;

@@ -30,6 +30,14 @@ struct FitOptions {
 /// largest). Throws std::invalid_argument on eigenvalues outside [0, 1] or not summing below 1.
 Eigen::Vector3d fit_concentrations(const Eigen::Vector3d& m, const FitOptions& options = {});
 
+/// fit_concentrations, also returning log F(kappa) from the solve's last normalizer evaluation (what
+/// a caller needing the maximized log-likelihood log F - sum k_i m_i would otherwise recompute).
+struct ConcentrationFit {
+  Eigen::Vector3d kappa;
+  double log_F = 0;
+};
+ConcentrationFit fit_concentrations_with_log_normalizer(const Eigen::Vector3d& m, const FitOptions& options = {});
+
 /// Fit to a symmetric, positive semi-definite 4x4 scatter matrix with unit trace.
 Bingham fit_bingham(const Eigen::Matrix4d& scatter, const FitOptions& options = {});
 
