@@ -1,0 +1,177 @@
+// bmm plot-errors: MAP-error curves over the views (paper Figs. 3-4) as a PNG line plot, from the CSV
+// `bmm fuse --truth` writes (view,w,x,y,z,error_deg) or from a `bmm synth` truth.json (the raw
+// measurement errors, "measurements": [{"view", "error_deg"}, ...]).
+#include "common.hpp"
+#include "png.hpp"
+#include "raster.hpp"
+
+#include "bmm/io/text.hpp"
+
+#include <filesystem>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace bmm::cli {
+namespace {
+
+struct PlotArgs {
+  std::vector<std::string> inputs;
+  std::string out;
+  std::string title;
+  std::string y_label = "MAP error (deg)";
+  bool log_y = false;
+  bool no_legend = false;
+  std::string width = "800", height = "500";
+};
+
+double number_field(std::string_view text, const std::string& where) {
+  const auto parsed = io::parse_double(io::trim(text));
+  if (!parsed) throw std::invalid_argument(where + ": " + io::describe_parse_failure(parsed.status, text, "a number"));
+  return parsed.value;
+}
+
+std::vector<std::string_view> split_commas(std::string_view line) {
+  std::vector<std::string_view> fields;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = line.find(',', start);
+    fields.push_back(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start));
+    if (comma == std::string_view::npos) return fields;
+    start = comma + 1;
+  }
+}
+
+// CSV with a header naming "view" and "error_deg" (other columns ignored), one point per line.
+Series read_csv_series(const Input& input) {
+  Series s;
+  std::string_view text = input.text;
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  std::size_t line_no = 0, view_col = SIZE_MAX, error_col = SIZE_MAX, columns = 0;
+  while (!text.empty()) {
+    const std::size_t nl = text.find('\n');
+    std::string_view line = io::trim(text.substr(0, nl));
+    text.remove_prefix(nl == std::string_view::npos ? text.size() : nl + 1);
+    ++line_no;
+    if (line.empty()) continue;
+    const auto fields = split_commas(line);
+    const std::string where = input.source + ": line " + std::to_string(line_no);
+    if (columns == 0) {
+      columns = fields.size();
+      for (std::size_t c = 0; c < fields.size(); ++c) {
+        if (io::trim(fields[c]) == "view") view_col = c;
+        if (io::trim(fields[c]) == "error_deg") error_col = c;
+      }
+      if (view_col == SIZE_MAX || error_col == SIZE_MAX)
+        throw std::invalid_argument(where + ": the header needs columns view and error_deg (as `bmm fuse --truth` "
+                                    "writes), got '" + std::string(line.substr(0, 200)) + "'");
+      continue;
+    }
+    if (fields.size() != columns)
+      throw std::invalid_argument(where + ": " + std::to_string(fields.size()) + " fields (expected " +
+                                  std::to_string(columns) + ", as in the header)");
+    s.x.push_back(number_field(fields[view_col], where + ", view"));
+    s.y.push_back(number_field(fields[error_col], where + ", error_deg"));
+  }
+  if (s.x.empty()) throw std::invalid_argument(input.source + ": no data lines (expected a header and at least one point)");
+  return s;
+}
+
+// A `bmm synth` truth.json: its per-view measurement errors.
+Series read_truth_series(const Input& input) {
+  const auto j = nlohmann::json::parse(input.text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) throw std::invalid_argument(input.source + ": not valid JSON");
+  if (!j.is_object() || !j.contains("measurements") || !j["measurements"].is_array())
+    throw std::invalid_argument(input.source + ": expected a `bmm synth` truth.json with a \"measurements\" array "
+                                "(valve, control, filter)");
+  Series s;
+  for (std::size_t i = 0; i < j["measurements"].size(); ++i) {
+    const auto& m = j["measurements"][i];
+    if (!m.is_object() || !m.contains("view") || !m["view"].is_number() || !m.contains("error_deg") ||
+        !m["error_deg"].is_number())
+      throw std::invalid_argument(input.source + ": measurements[" + std::to_string(i) +
+                                  "] needs numbers \"view\" and \"error_deg\"");
+    s.x.push_back(m["view"].get<double>());
+    s.y.push_back(m["error_deg"].get<double>());
+  }
+  if (s.x.empty()) throw std::invalid_argument(input.source + ": \"measurements\" is empty");
+  return s;
+}
+
+void run_plot(const PlotArgs& args) {
+  if (args.inputs.empty()) throw std::invalid_argument("FILE[:LABEL] is required (at least one curve)");
+  require(args.out, "-o OUT.png");
+  LinePlotOptions options;
+  options.width = static_cast<int>(parse_count(args.width, "--width", kMaxImageSide));
+  options.height = static_cast<int>(parse_count(args.height, "--height", kMaxImageSide));
+  options.log_y = args.log_y;
+  options.legend = !args.no_legend;
+  options.title = args.title;
+  options.y_label = args.y_label;
+  std::vector<Series> series;
+  for (const std::string& spec : args.inputs) {
+    // FILE:LABEL, the label after the last ':' (a ':' followed by a '/' belongs to the path).
+    std::string path = spec, label;
+    if (const auto colon = spec.rfind(':'); colon != std::string::npos && spec.find('/', colon) == std::string::npos) {
+      path = spec.substr(0, colon);
+      label = spec.substr(colon + 1);
+    }
+    if (path.empty()) throw std::invalid_argument("'" + spec + "': no file name before the label");
+    if (label.empty()) label = path == "-" ? "stdin" : std::filesystem::path(path).stem().string();
+    const Input input = read_input(path);
+    Series s = input.text.find_first_not_of(" \t\r\n") != std::string::npos && input.text[input.text.find_first_not_of(" \t\r\n")] == '{'
+                   ? read_truth_series(input)
+                   : read_csv_series(input);
+    s.label = label;
+    series.push_back(std::move(s));
+  }
+  const Image image = draw_line_plot(series, options);
+  write_file_atomically(args.out, encode_png(image));
+  nlohmann::ordered_json summary;
+  summary["output"] = args.out;
+  summary["width"] = image.width;
+  summary["height"] = image.height;
+  auto curves = nlohmann::ordered_json::array();
+  for (const auto& s : series) {
+    double sum = 0, peak = 0;
+    for (double y : s.y) { sum += y; peak = std::max(peak, y); }
+    // The paper's metric: the average (and max) over the last ten views.
+    const std::size_t from = s.y.size() > 10 ? s.y.size() - 10 : 0;
+    double last_sum = 0, last_max = 0;
+    for (std::size_t i = from; i < s.y.size(); ++i) { last_sum += s.y[i]; last_max = std::max(last_max, s.y[i]); }
+    curves.push_back({{"label", s.label},
+                      {"points", s.y.size()},
+                      {"mean_error_deg", sum / static_cast<double>(s.y.size())},
+                      {"max_error_deg", peak},
+                      {"last10_mean_error_deg", last_sum / static_cast<double>(s.y.size() - from)},
+                      {"last10_max_error_deg", last_max}});
+  }
+  summary["curves"] = std::move(curves);
+  print_json(summary);
+}
+
+}  // namespace
+
+void add_plot_errors_command(CLI::App& app, Commands& commands) {
+  auto args = std::make_shared<PlotArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "plot-errors", "PNG line plot of MAP-error curves over the views (paper Figs. 3-4) from `bmm fuse --truth` CSVs");
+  cmd->add_option("files", args->inputs,
+                  "(at least one) FILE[:LABEL]: a CSV with columns view and error_deg (`bmm fuse --truth` output), "
+                  "or a `bmm synth` truth.json (the raw measurement errors); LABEL defaults to the file's stem")
+      ->type_name("FILE[:LABEL]");
+  cmd->add_option("-o,--output", args->out, "(required) the PNG file, written atomically (nothing on error)")
+      ->type_name("OUT.png");
+  cmd->add_option("--title", args->title, "title line (default none)")->type_name("TEXT");
+  cmd->add_option("--y-label", args->y_label, "y axis label (default \"MAP error (deg)\")")->type_name("TEXT");
+  cmd->add_flag("--log-y", args->log_y, "logarithmic y axis (whole decades; errors <= 0 drawn at the bottom)");
+  cmd->add_flag("--no-legend", args->no_legend, "leave out the legend (many curves of one kind)");
+  cmd->add_option("--width", args->width, "image width in pixels (default 800)")->type_name("W");
+  cmd->add_option("--height", args->height, "image height in pixels (default 500)")->type_name("H");
+  cmd->footer("A JSON summary goes to stdout: per curve the mean and max error, and the paper's metric, the mean "
+              "and max over the last ten views.");
+  commands.push_back({cmd, [args] { run_plot(*args); }});
+}
+
+}  // namespace bmm::cli

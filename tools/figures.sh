@@ -1,0 +1,111 @@
+#!/usr/bin/env bash
+# Regenerates every figure in docs/figures/ from scratch with a built bmm (it builds nothing):
+#
+#   tools/figures.sh path/to/bmm [OUT_DIR]       (OUT_DIR defaults to docs/figures)
+#
+# Fig. 1: EGI plots of B(K, V) with mode at the identity, v3 = (0,0,0,1), k1 = k2 = -900 and
+#         k3 in {-900, -480, 0} (paper sec. II), n = 100000 rotations of p = (1,1,1)/sqrt 3.
+# Fig. 2: an 8-component mixture, two components per fold of a 4-fold symmetry about z, reduced one
+#         component at a time with Runnalls' merge (bmm egi --reduce N, N = 8..1).
+# Fig. 3: MAP error over the views of `bmm synth valve|filter --seed 1` for the best SMC and M+R
+#         settings of Table II, beside the raw measurement error.
+# Fig. 4: MAP error over the views of the 20 synthetic bunny and mug sequences (SMC, view model,
+#         view kappa -27 for the bunny and -120 for the mug, as in the paper).
+# Everything is seeded: the same bmm gives the same PNGs. Needs python3 (reads the synth truth).
+set -euo pipefail
+[ $# -ge 1 ] || { echo "usage: $0 path/to/bmm [OUT_DIR]" >&2; exit 2; }
+bmm=$(realpath "$1")
+out=$(realpath -m "${2:-$(dirname "$0")/../docs/figures}")
+mkdir -p "$out"
+# Outputs are named relative to OUT_DIR, so the JSON summaries hold no absolute paths.
+cd "$out"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+# SMC particles of Fig. 4 (the paper: 100000); FIG4_PARTICLES=10000 for a quick run.
+fig4_particles=${FIG4_PARTICLES:-100000}
+
+# --- Fig. 1 ----------------------------------------------------------------------------------------
+# V's columns: v1 = (0,1,0,0), v2 = (0,0,1,0), v3 = (0,0,0,1) (rotations about z), v4 = identity.
+for k3 in -900 -480 0; do
+  cat > "$work/fig1.json" <<JSON
+{"kappa": [-900, -900, $k3], "V": [[0,1,0,0],[0,0,1,0],[0,0,0,1],[1,0,0,0]]}
+JSON
+  name=fig1_k3_${k3#-}
+  [ "$k3" = 0 ] || name=fig1_k3_m${k3#-}
+  "$bmm" egi "$work/fig1.json" -n 100000 --seed 1 --title "Fig. 1: k = (-900, -900, $k3), v3 = (0,0,0,1)" \
+    -o "$name.png" > "$name.json"
+done
+
+# --- Fig. 2 ----------------------------------------------------------------------------------------
+# Component (j, s), j = 0..3 the fold, s = +-1: mode R_z(90 j + 10 s deg), K = (-600, -600, -150) with
+# v3 the rotation about z (v_i = mode * e_i, e_i = (0,1,0,0), (0,0,1,0), (0,0,0,1)). Weights: the
+# folds 0.4, 0.3, 0.2, 0.1 ("roughly" symmetric, so the merge order is not decided by rounding),
+# split 0.6 / 0.4 within a fold.
+python3 - fig2_mixture.json <<'PY'
+import json, math, sys
+def mul(a, b):
+    w1, x1, y1, z1 = a; w2, x2, y2, z2 = b
+    return [w1*w2 - x1*x2 - y1*y2 - z1*z2, w1*x2 + x1*w2 + y1*z2 - z1*y2,
+            w1*y2 - x1*z2 + y1*w2 + z1*x2, w1*z2 + x1*y2 - y1*x2 + z1*w2]
+components = []
+for j, fold in enumerate([0.4, 0.3, 0.2, 0.1]):
+    for s, share in ((1, 0.6), (-1, 0.4)):
+        t = math.radians(90 * j + 10 * s) / 2
+        q = [math.cos(t), 0, 0, math.sin(t)]
+        V = [mul(q, e) for e in ([0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1])] + [q]
+        components.append({"weight": fold * share, "kappa": [-600, -600, -150], "V": V})
+json.dump({"components": components}, open(sys.argv[1], "w"), indent=1)
+PY
+for n in 8 7 6 5 4 3 2 1; do
+  "$bmm" egi fig2_mixture.json --reduce $n -n 100000 --seed 1 \
+    --title "Fig. 2: reduced to $n component$([ $n = 1 ] || echo s) (Runnalls)" -o "fig2_reduce_$n.png" \
+    > "fig2_reduce_$n.json"
+done
+
+# --- Fig. 3 ----------------------------------------------------------------------------------------
+truth_of() {  # the true orientation W,X,Y,Z from a synth truth.json
+  python3 -c 'import json,sys; print(",".join(repr(v) for v in json.load(open(sys.argv[1]))[sys.argv[2]]))' "$@"
+}
+for object in valve filter; do
+  d=$work/$object
+  "$bmm" synth $object --seed 1 --out-dir "$d" > /dev/null
+  truth=$(truth_of "$d/truth.json" orientation)
+  # Table II's best settings: M+R N_max = 1, alpha (.95, .05), kappa -60; SMC M = 100000, (.90, .10), -27.
+  "$bmm" fuse "$d/sequence.csv" --model gaussian --filter mr --nmax 1 --alpha 0.95,0.05 --kappa -60 \
+    --truth "$truth" --seed 1 > "$d/mr.csv"
+  "$bmm" fuse "$d/sequence.csv" --model gaussian --filter smc --particles 100000 --alpha 0.9,0.1 --kappa -27 \
+    --truth "$truth" --seed 1 > "$d/smc.csv"
+  curves=("$d/truth.json:raw measurement" "$d/smc.csv:SMC (M=100000, k=-27)" "$d/mr.csv:M+R (Nmax=1, k=-60)")
+  if [ $object = filter ]; then
+    # The 4-fold symmetric model p_S with SMC (Table III).
+    "$bmm" fuse "$d/sequence.csv" --model symmetric --filter smc --particles 100000 \
+      --alpha 0.45,0.15,0.15,0.15,0.1 --kappa -60 --truth "$truth" --seed 1 > "$d/smc_sym.csv"
+    curves+=("$d/smc_sym.csv:SMC p_S (k=-60)")
+  fi
+  "$bmm" plot-errors "${curves[@]}" --log-y --title "Fig. 3: $object (bmm synth $object --seed 1)" \
+    -o "fig3_$object.png" > "fig3_$object.json"
+  mkdir -p "fig3_$object"
+  cp "$d/mr.csv" "$d/smc.csv" "$d/truth.json" "fig3_$object/"
+  [ $object != filter ] || cp "$d/smc_sym.csv" "fig3_$object/"
+done
+
+# --- Fig. 4 ----------------------------------------------------------------------------------------
+for object in bunny mug; do
+  d=$work/$object
+  # The paper: kappa -27 off the viewing circle for the bunny, -120 for the mug.
+  view_kappa=-27
+  [ $object = bunny ] || view_kappa=-120
+  "$bmm" synth $object --seed 1 --out-dir "$d" > /dev/null
+  curves=()
+  for seq in "$d"/seq_*.csv; do
+    name=$(basename "$seq" .csv)
+    index=$((10#${name#seq_}))
+    truth=$(python3 -c 'import json,sys; print(",".join(repr(v) for v in json.load(open(sys.argv[1]))["sequences"][int(sys.argv[2])]["orientation"]))' "$d/truth.json" $index)
+    "$bmm" fuse "$seq" --model views --directions "$d/directions.csv" --filter smc --particles "$fig4_particles" \
+      --view-kappa $view_kappa --truth "$truth" --seed 1 > "$d/fused_$name.csv"
+    curves+=("$d/fused_$name.csv:${name#seq_}")
+  done
+  "$bmm" plot-errors "${curves[@]}" --no-legend --title "Fig. 4: $object, 20 sequences (SMC, M=$fig4_particles, k=$view_kappa)" \
+    -o "fig4_$object.png" > "fig4_$object.json"
+done
+ls -l "$out"/*.png
