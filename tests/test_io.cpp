@@ -183,7 +183,8 @@ TEST_CASE("Bingham JSON: each malformed input names the source and the problem")
   using bmm::io::parse_bingham_json;
   const auto error = [](const std::string& text) { return error_of([&] { parse_bingham_json(text, "B.json"); }); };
 
-  check_contains(error(""), {"B.json: ", "parse error", "line 1"});
+  check_contains(error(""), {"B.json: ", "empty file"});
+  check_contains(error("   \n"), {"B.json: ", "empty file"});
   check_contains(error("{\"kappa\": [-1, -2, -3],\n \"V\": [[1,0,0,0],\n [0,1,0,0] [0,0,1,0]]}"),
                  {"B.json: ", "parse error at line 3, column"});
   check_contains(error(R"({"kappa": [NaN, 0, 0], "V": [])"), {"B.json: ", "parse error"});

@@ -3,6 +3,18 @@ file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(bmm_cli ${cli_sources})
 set_target_properties(bmm_cli PROPERTIES OUTPUT_NAME bmm)
 target_link_libraries(bmm_cli PRIVATE bmm::bmm CLI11::CLI11 nlohmann_json::nlohmann_json)
+# PNG output of `bmm egi` and `bmm plot-errors` (Debian: libpng-dev); the library does not use it.
+find_package(PNG REQUIRED)
+target_link_libraries(bmm_cli PRIVATE PNG::PNG)
 target_compile_options(bmm_cli PRIVATE -Wall -Wextra)
 target_compile_definitions(bmm_cli PRIVATE BMM_VERSION="${PROJECT_VERSION}")
+# Optional MPI (Debian: libopenmpi-dev): `mpirun -n R bmm sweep ...` splits the grid across ranks. The
+# project enables only CXX, and FindMPI's C component needs the C language: the CXX component gives the
+# same C API (mpi.h, libmpi), with the deprecated C++ bindings skipped.
+set(MPI_CXX_SKIP_MPICXX ON)
+find_package(MPI COMPONENTS CXX)
+if(MPI_CXX_FOUND)
+  target_compile_definitions(bmm_cli PRIVATE BMM_WITH_MPI)
+  target_link_libraries(bmm_cli PRIVATE MPI::MPI_CXX)
+endif()
 install(TARGETS bmm_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -29,6 +29,9 @@ void add_fit_command(CLI::App& app, Commands& commands);
 void add_distribution_commands(CLI::App& app, Commands& commands);  // product, kl, entropy
 void add_fuse_command(CLI::App& app, Commands& commands);
 void add_synth_command(CLI::App& app, Commands& commands);
+void add_sweep_command(CLI::App& app, Commands& commands);
+void add_egi_command(CLI::App& app, Commands& commands);          // egi.cpp
+void add_plot_errors_command(CLI::App& app, Commands& commands);  // plot.cpp
 
 /// Throws std::invalid_argument("WHAT is required") if `value` is empty. Used instead of CLI11's
 /// required(), which CLI11 checks before unknown arguments and so would hide "--bogus" behind it.

@@ -61,6 +61,9 @@ int main(int argc, char** argv) {
   bmm::cli::add_distribution_commands(app, commands);
   bmm::cli::add_fuse_command(app, commands);
   bmm::cli::add_synth_command(app, commands);
+  bmm::cli::add_sweep_command(app, commands);
+  bmm::cli::add_egi_command(app, commands);
+  bmm::cli::add_plot_errors_command(app, commands);
 
   const std::string command = subcommand_name(argc, argv, commands);
   std::string names;
