@@ -19,68 +19,7 @@
 #include <string>
 #include <vector>
 
-namespace {
-std::atomic<bool> counting{false};
-std::atomic<long> allocations{0};
-inline void count_one() {
-  if (counting.load(std::memory_order_relaxed)) allocations.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-void __libc_free(void*);
-void* malloc(std::size_t n) {
-  count_one();
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t n, std::size_t size) {
-  count_one();
-  return __libc_calloc(n, size);
-}
-void* realloc(void* p, std::size_t n) {
-  count_one();
-  return __libc_realloc(p, n);
-}
-void* memalign(std::size_t alignment, std::size_t n) {
-  count_one();
-  return __libc_memalign(alignment, n);
-}
-void* aligned_alloc(std::size_t alignment, std::size_t n) {
-  count_one();
-  return __libc_memalign(alignment, n);
-}
-int posix_memalign(void** p, std::size_t alignment, std::size_t n) {
-  count_one();
-  *p = __libc_memalign(alignment, n);
-  return *p ? 0 : 12;  // ENOMEM
-}
-void free(void* p) { __libc_free(p); }
-}
-
-void* operator new(std::size_t n) {
-  count_one();
-  if (void* p = __libc_malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new(std::size_t n, std::align_val_t a) {
-  count_one();
-  if (void* p = __libc_memalign(static_cast<std::size_t>(a), n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
-void operator delete(void* p) noexcept { __libc_free(p); }
-void operator delete(void* p, std::size_t) noexcept { __libc_free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { __libc_free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
-void operator delete[](void* p) noexcept { __libc_free(p); }
-void operator delete[](void* p, std::size_t) noexcept { __libc_free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { __libc_free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+#include "../tests/counting_allocator.hpp"  // counts every operator new and malloc of this program
 
 namespace {
 
@@ -128,19 +67,15 @@ void run_sequence(benchmark::State& state, bmm::OrientationFilter& filter) {
   const std::size_t steps = steps_from_environment();
   const std::vector<bmm::BinghamMixture> z = view_sequence(steps);
   std::vector<double> latency_ms(steps);
-  long allocations_after_first = 0;
+  long allocations_after_first = 0, allocations_before = 0;
   for (auto _ : state) {
     for (std::size_t t = 0; t < steps; ++t) {
-      if (t == 1) {
-        allocations = 0;
-        counting = true;
-      }
+      if (t == 1) allocations_before = g_allocations.load();
       const auto t0 = std::chrono::steady_clock::now();
       filter.step(z[t]);
       latency_ms[t] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     }
-    counting = false;
-    allocations_after_first = allocations.load();
+    allocations_after_first = g_allocations.load() - allocations_before;
   }
   std::vector<double> sorted(latency_ms.begin() + 1, latency_ms.end());  // the first step is setup
   std::sort(sorted.begin(), sorted.end());

@@ -29,18 +29,8 @@
 #include <string>
 #include <vector>
 
-// Every operator new of this test program is counted (the standard's replaceable allocation
-// functions), to check that bmm::sample allocates nothing.
-namespace {
-std::atomic<long> g_allocations{0};
-}
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+// Every allocation of this test program is counted (g_allocations), to check paths that allocate nothing.
+#include "counting_allocator.hpp"
 
 namespace {
 

@@ -1,11 +1,11 @@
 // The filters' step path allocates no heap memory after the first step (issue: embedding in
-// latency-sensitive robot code). Proved with counting allocators replacing, for this executable,
-// every global operator new and — outside sanitizer builds, which own malloc themselves — the C
-// allocation functions too, so allocations inside oneTBB and other libraries are counted as well.
-//
+// latency-sensitive robot code). Proved with the counting allocators of counting_allocator.hpp: every
+// global operator new and — outside sanitizer builds — malloc & co., oneTBB's included.
 // Set BMM_ALLOCATION_TRACE=1 to print a backtrace of every counted allocation (for finding one).
 #include "bmm/engine/filters.hpp"
 #include "bmm/models/measurement_models.hpp"
+
+#include "counting_allocator.hpp"
 
 #include <doctest/doctest.h>
 
@@ -16,143 +16,6 @@
 #include <new>
 #include <numbers>
 #include <vector>
-
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define BMM_COUNT_MALLOC 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
-#define BMM_COUNT_MALLOC 0
-#endif
-#endif
-#ifndef BMM_COUNT_MALLOC
-#define BMM_COUNT_MALLOC 1
-#endif
-
-#if BMM_COUNT_MALLOC
-#include <execinfo.h>
-#include <malloc.h>
-#include <unistd.h>
-#endif
-
-namespace {
-
-std::atomic<bool> counting{false};
-std::atomic<long> allocations{0};
-bool trace = false;
-thread_local bool in_trace = false;
-
-void count_one() {
-  if (!counting.load(std::memory_order_relaxed)) return;
-  allocations.fetch_add(1, std::memory_order_relaxed);
-#if BMM_COUNT_MALLOC
-  if (trace && !in_trace) {
-    in_trace = true;  // backtrace() may allocate on its first call
-    void* frames[32];
-    const int n = backtrace(frames, 32);
-    static const char line[] = "--- counted allocation:\n";
-    (void)!write(2, line, sizeof line - 1);
-    backtrace_symbols_fd(frames, n, 2);
-    in_trace = false;
-  }
-#endif
-}
-
-/// Counts the allocations made while it is alive.
-struct AllocationCounter {
-  AllocationCounter() {
-    allocations = 0;
-    counting = true;
-  }
-  ~AllocationCounter() { counting = false; }
-  long count() const { return allocations.load(); }
-};
-
-}  // namespace
-
-#if BMM_COUNT_MALLOC
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-void __libc_free(void*);
-
-void* malloc(std::size_t n) {
-  count_one();
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t n, std::size_t size) {
-  count_one();
-  return __libc_calloc(n, size);
-}
-void* realloc(void* p, std::size_t n) {
-  count_one();
-  return __libc_realloc(p, n);
-}
-void* memalign(std::size_t alignment, std::size_t n) {
-  count_one();
-  return __libc_memalign(alignment, n);
-}
-void* aligned_alloc(std::size_t alignment, std::size_t n) {
-  count_one();
-  return __libc_memalign(alignment, n);
-}
-int posix_memalign(void** p, std::size_t alignment, std::size_t n) {
-  count_one();
-  *p = __libc_memalign(alignment, n);
-  return *p ? 0 : 12;  // ENOMEM
-}
-void free(void* p) { __libc_free(p); }
-}
-#endif
-
-// Every replaceable global allocation function goes through these two; they count once and then
-// allocate without going through the counted C functions.
-namespace {
-void* raw_allocate(std::size_t n, std::size_t alignment) {
-#if BMM_COUNT_MALLOC
-  return alignment <= alignof(std::max_align_t) ? __libc_malloc(n) : __libc_memalign(alignment, n);
-#else
-  void* p = nullptr;
-  return posix_memalign(&p, alignment < sizeof(void*) ? sizeof(void*) : alignment, n) == 0 ? p : nullptr;
-#endif
-}
-}  // namespace
-
-void* operator new(std::size_t n) {
-  count_one();
-  if (void* p = raw_allocate(n ? n : 1, alignof(std::max_align_t))) return p;
-  throw std::bad_alloc();
-}
-void* operator new(std::size_t n, std::align_val_t a) {
-  count_one();
-  if (void* p = raw_allocate(n ? n : 1, static_cast<std::size_t>(a))) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  try {
-    return operator new(n);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-  try {
-    return operator new(n);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace {
 
@@ -213,7 +76,6 @@ void check_loop(bmm::OrientationFilter& filter, const bmm::ViewClassificationMod
 }  // namespace
 
 TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step) allocates nothing after its first step") {
-  trace = std::getenv("BMM_ALLOCATION_TRACE") != nullptr;
   const std::vector<Eigen::Vector3d> directions = half_sphere_directions(28);
   bmm::ViewModelOptions vo;
   vo.directions = directions;

@@ -7,6 +7,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include <type_traits>
 #include <utility>
 
 namespace bmm {
@@ -142,22 +143,28 @@ void evaluate_range(const Components<T>& k, const std::array<const T*, 4>& in, T
   for (std::size_t j = 0; j < rest; ++j) out[i + j] = result[j];
 }
 
-}  // namespace
-
-template <class T>
-void mixture_log_density(const MixtureCoefficientsView<T>& coefficients, std::type_identity_t<QuaternionSpan<T>> q,
-                         std::type_identity_t<std::span<T>> out) {
-  constexpr const char* f = "mixture_log_density";
-  const std::size_t n = simd::checked_size<T>(f, "q", q);
+/// The argument checks both public kernels share: equal sizes, `out` neither q's arrays nor partly
+/// overlapping them; returns n.
+template <class TIn, class TOut>
+std::size_t checked_arguments(const char* f, const QuaternionSpan<TIn>& q, std::span<TOut> out) {
+  const std::size_t n = simd::checked_size<TIn>(f, "q", q);
   simd::check_size(f, "out", out.size(), "q", n);
-  const std::array<const T*, 4> in = {q.w.data(), q.x.data(), q.y.data(), q.z.data()};
+  const std::array<const TIn*, 4> in = {q.w.data(), q.x.data(), q.y.data(), q.z.data()};
   const std::array<const char*, 4> in_names = {"q.w", "q.x", "q.y", "q.z"};
-  for (std::size_t c = 0; c < 4; ++c) {
-    if (n > 0 && out.data() == in[c])
-      throw std::invalid_argument(std::string("bmm::") + f + ": output 'out' is input '" + in_names[c] +
-                                  "' (the log-density cannot be computed in place)");
-    simd::check_overlap(f, "out", out.data(), in_names[c], in[c], n);
+  if constexpr (std::is_same_v<TIn, TOut>) {
+    for (std::size_t c = 0; c < 4; ++c) {
+      if (n > 0 && out.data() == in[c])
+        throw std::invalid_argument(std::string("bmm::") + f + ": output 'out' is input '" + in_names[c] +
+                                    "' (the log-density cannot be computed in place)");
+      simd::check_overlap(f, "out", out.data(), in_names[c], in[c], n);
+    }
   }
+  return n;
+}
+
+/// The coefficient arrays as raw pointers, checked to have one length.
+template <class T>
+Components<T> checked_components(const char* f, const MixtureCoefficientsView<T>& coefficients) {
   Components<T> k;
   k.n = coefficients.size();
   k.offset = coefficients.offset.data();
@@ -168,6 +175,18 @@ void mixture_log_density(const MixtureCoefficientsView<T>& coefficients, std::ty
                                   std::to_string(k.n) + " (the number of offsets)");
     k.c[j] = coefficients.c[j].data();
   }
+  return k;
+}
+
+}  // namespace
+
+template <class T>
+void mixture_log_density(const MixtureCoefficientsView<T>& coefficients, std::type_identity_t<QuaternionSpan<T>> q,
+                         std::type_identity_t<std::span<T>> out) {
+  constexpr const char* f = "mixture_log_density";
+  const std::size_t n = checked_arguments<T, T>(f, q, out);
+  const Components<T> k = checked_components<T>(f, coefficients);
+  const std::array<const T*, 4> in = {q.w.data(), q.x.data(), q.y.data(), q.z.data()};
   if (n == 0) return;
   if (k.n == 0) {  // log of the empty sum
     std::fill(out.begin(), out.end(), -std::numeric_limits<T>::infinity());
@@ -187,26 +206,8 @@ void mixture_log_density(const MixtureCoefficientsView<T>& coefficients, std::ty
 void mixture_log_density_mixed(const MixtureCoefficientsView<float>& coefficients, QuaternionSpan<double> q,
                                std::span<double> out) {
   constexpr const char* f = "mixture_log_density_mixed";
-  const std::size_t n = simd::checked_size<double>(f, "q", q);
-  simd::check_size(f, "out", out.size(), "q", n);
-  const std::array<const double*, 4> q_in = {q.w.data(), q.x.data(), q.y.data(), q.z.data()};
-  const std::array<const char*, 4> in_names = {"q.w", "q.x", "q.y", "q.z"};
-  for (std::size_t c = 0; c < 4; ++c) {
-    if (n > 0 && out.data() == q_in[c])
-      throw std::invalid_argument(std::string("bmm::") + f + ": output 'out' is input '" + in_names[c] +
-                                  "' (the log-density cannot be computed in place)");
-    simd::check_overlap(f, "out", out.data(), in_names[c], q_in[c], n);
-  }
-  Components<float> k;
-  k.n = coefficients.size();
-  k.offset = coefficients.offset.data();
-  for (std::size_t j = 0; j < 10; ++j) {
-    if (coefficients.c[j].size() != k.n)
-      throw std::invalid_argument(std::string("bmm::") + f + ": coefficient array c[" + std::to_string(j) + "] has " +
-                                  std::to_string(coefficients.c[j].size()) + " entries, expected " +
-                                  std::to_string(k.n) + " (the number of offsets)");
-    k.c[j] = coefficients.c[j].data();
-  }
+  const std::size_t n = checked_arguments<double, double>(f, q, out);
+  const Components<float> k = checked_components<float>(f, coefficients);
   if (n == 0) return;
   if (k.n == 0) {
     std::fill(out.begin(), out.end(), -std::numeric_limits<double>::infinity());
