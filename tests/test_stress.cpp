@@ -1,6 +1,6 @@
 // Stress: many consecutive SMC and M+R steps with the 28-component view-classification model on
 // generated data (one object, a long sequence of views). Every step: no NaN, weights normalized,
-// component counts bounded; memory flat (peak RSS at step 100 vs at the end); the same posterior
+// component counts bounded; memory flat (resident set at step 100 vs at the end); the same posterior
 // for the same seed on 1 and 2 threads.
 //
 // CI runs the short version (1,000 steps, 20k particles). The long one, as docs/RELIABILITY.md says:
@@ -12,10 +12,9 @@
 
 #include <doctest/doctest.h>
 
-#include <sys/resource.h>
-
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -31,11 +30,14 @@ std::size_t from_environment(const char* name, std::size_t fallback) {
   return v > 0 ? static_cast<std::size_t>(v) : fallback;
 }
 
-/// Peak resident set size of this process so far, in MiB.
-double peak_rss_mib() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_maxrss) / 1024.0;  // Linux: kilobytes
+/// Resident set size of this process now (VmRSS of /proc/self/status), in MiB: unlike the
+/// process-wide peak (getrusage's ru_maxrss), it can show each run's own growth.
+double rss_mib() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;  // kB
+  return 0;
 }
 
 struct Run {
@@ -73,10 +75,10 @@ Run run(OrientationFilter& filter, std::size_t max_components, const ViewClassif
         CHECK(finite);
       }
     }
-    if (t + 1 == 100) r.rss_at_100 = peak_rss_mib();
+    if (t + 1 == 100) r.rss_at_100 = rss_mib();
   }
   CHECK(bad_steps == 0);
-  r.rss_at_end = peak_rss_mib();
+  r.rss_at_end = rss_mib();
   r.posterior = filter.posterior();
   MapEstimator map;
   r.final_map_error_deg = angular_distance_deg(map.estimate(r.posterior, 1).mode, seq.truth);
@@ -130,14 +132,14 @@ TEST_CASE("stress: long SMC and M+R runs with the 28-component view model stay f
     const Run one = is_smc ? smc(1) : mr(1);
     const Run two = is_smc ? smc(2) : mr(2);
     check_same(one.posterior, two.posterior);
-    MESSAGE((is_smc ? "SMC" : "M+R") << ", " << steps << " steps: peak RSS " << one.rss_at_100 << " MiB at step 100, "
+    MESSAGE((is_smc ? "SMC" : "M+R") << ", " << steps << " steps: RSS " << one.rss_at_100 << " MiB at step 100, "
             << one.rss_at_end << " MiB at the end (2 threads: " << two.rss_at_100 << ", " << two.rss_at_end
             << "); final MAP error " << one.final_map_error_deg << " deg");
     // Memory flat: the step path allocates nothing after the first step (test_step_allocations), so the
-    // peak may only move by allocator noise; 8 MiB is far below one particle set (100k x 32 B = 3 MiB per array).
+    // resident set may only move by page-level noise; 1 MiB is a third of one particle array (100k x 8 B x 4).
     if (steps > 100) {
-      CHECK(one.rss_at_end - one.rss_at_100 < 8.0);
-      CHECK(two.rss_at_end - two.rss_at_100 < 8.0);
+      CHECK(one.rss_at_end - one.rss_at_100 < 1.0);
+      CHECK(two.rss_at_end - two.rss_at_100 < 1.0);
     }
     // Still tracking the object after all those views (view model, ~2.4 deg on 20-view bunny sequences).
     CHECK(one.final_map_error_deg < 10.0);

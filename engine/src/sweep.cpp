@@ -126,8 +126,8 @@ std::string_view model_name(SweepModel m) {
 
 std::string SweepGrid::validate() const {
   for (std::size_t m : particles)
-    if (m < 1 || m > kMaxParticles)
-      return "particles: " + std::to_string(m) + " is out of range (expected 1 to " + std::to_string(kMaxParticles) + ")";
+    if (m < 2 || m > kMaxParticles)  // SmcOptions needs >= 2: checked here, before any run starts
+      return "particles: " + std::to_string(m) + " is out of range (expected 2 to " + std::to_string(kMaxParticles) + ")";
   for (std::size_t n : n_max)
     if (n < 1 || n > kMaxNmax)
       return "n_max: " + std::to_string(n) + " is out of range (expected 1 to " + std::to_string(kMaxNmax) + ")";

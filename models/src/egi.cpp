@@ -13,7 +13,7 @@ constexpr std::size_t kMaxBins = std::size_t{1} << 26;
 
 Eigen::Vector3d unit_point(const Eigen::Vector3d& p) {
   if (!p.allFinite()) throw std::invalid_argument("EGI point: must be finite");
-  const double norm = p.norm();
+  const double norm = p.stableNorm();  // no overflow for huge coordinates (1e200, ...)
   if (!(norm > 0)) throw std::invalid_argument("EGI point: must be nonzero (a direction to rotate)");
   return p / norm;
 }
@@ -27,11 +27,15 @@ double EgiGrid::bin_solid_angle() const {
 std::size_t EgiGrid::bin_of(const Eigen::Vector3d& u) const {
   // Row from z (equal-area bands), column from longitude; the edges (z = -1, phi = pi) fold into the
   // last row / column.
-  const double z = std::clamp(u.z() / u.norm(), -1.0, 1.0);
+  // A zero or non-finite u (a NaN rotation handed to egi_histogram) gives NaN here; it goes to the last
+  // bin rather than through a NaN-to-integer conversion (undefined behaviour).
+  const double zu = u.z() / u.stableNorm();
+  const double z = std::isnan(zu) ? -1.0 : std::clamp(zu, -1.0, 1.0);
   const double rows = static_cast<double>(latitude_bins);
   const double cols = static_cast<double>(longitude_bins);
   const auto row = std::min(latitude_bins - 1, static_cast<std::size_t>((1 - z) / 2 * rows));
-  const double phi = std::atan2(u.y(), u.x());  // [-pi, pi]
+  const double atan = std::atan2(u.y(), u.x());  // [-pi, pi]
+  const double phi = std::isnan(atan) ? std::numbers::pi : atan;
   const auto col = std::min(longitude_bins - 1, static_cast<std::size_t>((phi + std::numbers::pi) / (2 * std::numbers::pi) * cols));
   return row * longitude_bins + col;
 }

@@ -322,7 +322,7 @@ SamplingSummary run_blocks(const Setup& setup, std::uint64_t seed,
                            const MutableQuaternionSpan<double>& out, const SamplingOptions& options,
                            BlockFunction block_function) {
   const std::size_t n = out.size();
-  const std::size_t n_blocks = (n + options.block_size - 1) / options.block_size;
+  const std::size_t n_blocks = n == 0 ? 0 : (n - 1) / options.block_size + 1;  // no wrap-around for a huge block_size
   // Integer sums: the totals do not depend on the order in which blocks finish, and no per-call
   // buffer is needed (the call allocates nothing).
   std::atomic<std::uint64_t> proposals{0}, accepted{0};
@@ -366,7 +366,7 @@ SamplingSummary sample(const Bingham& b, std::uint64_t seed, MutableQuaternionSp
                                 std::to_string(out.w.size()) + ", " + std::to_string(out.x.size()) +
                                 ", " + std::to_string(out.y.size()) + ", " +
                                 std::to_string(out.z.size()) + ")");
-  const std::size_t n_blocks = (out.size() + options.block_size - 1) / options.block_size;
+  const std::size_t n_blocks = out.size() == 0 ? 0 : (out.size() - 1) / options.block_size + 1;
   if (n_blocks > kSamplingBlockLimit - options.first_stream)
     throw std::invalid_argument("sample: blocks first_stream + b = " + std::to_string(options.first_stream) +
                                 " + [0, " + std::to_string(n_blocks) +

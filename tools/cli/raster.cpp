@@ -123,8 +123,15 @@ std::vector<double> nice_ticks(double lo, double hi, int target) {
   for (double m : {1.0, 2.0, 5.0, 10.0})
     if (m * magnitude >= raw) { step = m * magnitude; break; }
   std::vector<double> ticks;
-  for (double v = std::ceil(lo / step - 1e-9) * step; v <= hi + step * 1e-9; v += step)
+  // Bounded: where step is below the resolution of lo (a range of 16 at 1e17), v += step stops moving.
+  const double first = std::ceil(lo / step - 1e-9) * step;
+  for (int k = 0; k < 1000; ++k) {
+    const double v = first + k * step;
+    if (!(v <= hi + step * 1e-9)) break;
+    if (!ticks.empty() && !(v > ticks.back())) break;
     ticks.push_back(std::abs(v) < step * 1e-9 ? 0.0 : v);
+  }
+  if (ticks.empty()) ticks.push_back(lo);
   return ticks;
 }
 
@@ -214,10 +221,11 @@ Image draw_line_plot(const std::vector<Series>& series, const LinePlotOptions& o
   std::vector<double> y_ticks;
   if (o.log_y) {
     if (!(y_min_positive < INFINITY)) y_min_positive = y_top = 1;
-    y_lo = std::pow(10.0, std::floor(std::log10(y_min_positive)));
-    y_top = std::pow(10.0, std::ceil(std::log10(y_top)));
+    // Whole decades, kept finite and normal (errors near 1e308 or subnormal ones would give inf or 0).
+    y_lo = std::clamp(std::pow(10.0, std::floor(std::log10(y_min_positive))), 1e-300, 1e300);
+    y_top = std::clamp(std::pow(10.0, std::ceil(std::log10(y_top))), 1e-300, 1e300);
     if (y_top <= y_lo) y_top = y_lo * 10;
-    for (double v = y_lo; v <= y_top * 1.0001; v *= 10) y_ticks.push_back(v);
+    for (double v = y_lo; v <= y_top * 1.0001 && y_ticks.size() < 700; v *= 10) y_ticks.push_back(v);
   } else {
     y_ticks = nice_ticks(0, y_top, 6);
     y_top = std::max(y_top, y_ticks.back());

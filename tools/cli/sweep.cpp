@@ -294,7 +294,10 @@ void run_sweep_command(const SweepArgs& args) {
       mine.push_back(i);
     auto bar = std::make_shared<ProgressBar>(world.rank == 0 && ::isatty(2));
     setup.options.progress = [bar](std::size_t done, std::size_t total) { bar->update(done, total); };
-    const std::vector<SweepMetrics> metrics = run_sweep(grid, mine, setup.sequences, setup.grid, setup.options);
+    // A rank with no share (more ranks than parametrizations) runs nothing: an empty selection would
+    // mean "the whole grid" to run_sweep.
+    const std::vector<SweepMetrics> metrics =
+        mine.empty() ? std::vector<SweepMetrics>{} : run_sweep(grid, mine, setup.sequences, setup.grid, setup.options);
     const std::vector<SweepMetrics> all = gather(world, grid.size(), mine, metrics);
     if (world.rank == 0) {
       const std::vector<SweepRow> rows = rank_rows(grid, all);
