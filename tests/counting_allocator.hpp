@@ -12,11 +12,14 @@
 #include <cstdlib>
 #include <new>
 
+// An includer may define BMM_COUNT_MALLOC 0 first to count operator new only.
+#ifndef BMM_COUNT_MALLOC
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define BMM_COUNT_MALLOC 0
 #elif defined(__has_feature)
 #if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
 #define BMM_COUNT_MALLOC 0
+#endif
 #endif
 #endif
 #ifndef BMM_COUNT_MALLOC
@@ -33,7 +36,9 @@ namespace {
 
 std::atomic<long> g_allocations{0};
 std::atomic<int> g_tracing_scopes{0};
+#if BMM_COUNT_MALLOC
 thread_local bool in_trace = false;
+#endif
 
 void count_one() {
   g_allocations.fetch_add(1, std::memory_order_relaxed);

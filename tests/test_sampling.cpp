@@ -662,8 +662,9 @@ TEST_CASE("bmm::sample allocates nothing, on 1 and 2 threads") {
         bmm::sample(b, 1, out.mutable_view(), o);  // first call: the scheduler's own setup
         const long before = g_allocations.load();
         for (std::uint64_t seed = 2; seed < 6; ++seed) bmm::sample(b, seed, out.mutable_view(), o);
+        const long count = g_allocations.load() - before;  // read before INFO: doctest's INFO allocates
         INFO(label(b, method), " threads ", threads);
-        CHECK(g_allocations.load() - before == 0);
+        CHECK(count == 0);
       });
     }
   }
