@@ -177,6 +177,12 @@ TEST_CASE("bmm sweep under mpirun -n 2: byte-identical CSV") {
 
   ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
   ::setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
+  // Open MPI does not free its own allocations at MPI_Finalize; in the ASan build LeakSanitizer would
+  // report those (inside libmpi, not ours) and fail the run. Leak checking stays on everywhere else.
+  if (const char* asan = std::getenv("ASAN_OPTIONS")) {
+    const std::string options = std::string(asan) + ":detect_leaks=0";
+    ::setenv("ASAN_OPTIONS", options.c_str(), 1);
+  }
   std::string command = mpirun + " -n 2 --oversubscribe " + BMM_CLI_PATH;
   for (const auto& a : args) command += " '" + a + "'";
   command += " '" + dir.file("mpi.csv") + "' > '" + dir.file("mpi.out") + "' 2> '" + dir.file("mpi.err") + "'";
