@@ -14,11 +14,15 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <sys/wait.h>
 
 using namespace bmm;
 using bmm::test::run_bmm;
@@ -191,6 +195,48 @@ TEST_CASE("bmm sweep under mpirun -n 2: byte-identical CSV") {
   const std::string a = slurp(dir.file("single.csv")), b = slurp(dir.file("mpi.csv"));
   CHECK(std::count(a.begin(), a.end(), '\n') == 1 + 10);
   CHECK(a == b);
+}
+
+TEST_CASE("bmm sweep under mpirun: a setup error on one rank only ends every rank with exit 2") {
+  // A file missing on one node: rank 0 or rank 1 alone fails to read its input. Open MPI's MPMD form
+  // (`mpirun -n 1 A : -n 1 B`) gives the two ranks different arguments. Before the ranks agreed on
+  // setup failures, the healthy rank went on and waited in the gather for ever (`timeout` ends that).
+  const std::string mpirun = find_on_path("mpirun");
+  TempDir dir;
+  const auto help = run_bmm(dir, {"sweep", "--help"});
+  if (mpirun.empty() || help.out.find("built with MPI") == std::string::npos) {
+    MESSAGE("skipped: " << (mpirun.empty() ? "no mpirun on PATH" : "bmm is built without MPI"));
+    return;
+  }
+  REQUIRE(run_bmm(dir, {"synth", "control", "--seed", "3", "--out-dir", dir.file("control")}).status == 0);
+  const std::string config = dir.write("grid.json", kConfig);
+  ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
+  ::setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
+  if (const char* asan = std::getenv("ASAN_OPTIONS")) {  // as above: Open MPI's own unfreed allocations
+    const std::string options = std::string(asan) + ":detect_leaks=0";
+    ::setenv("ASAN_OPTIONS", options.c_str(), 1);
+  }
+  const std::string good = std::string(BMM_CLI_PATH) + " sweep '" + dir.file("control") + "' --config '" + config +
+                           "' --threads 1 --csv '" + dir.file("out.csv") + "'";
+  const std::string bad = std::string(BMM_CLI_PATH) + " sweep '" + dir.file("missing") + "' --config '" + config +
+                          "' --threads 1 --csv '" + dir.file("out.csv") + "'";
+  for (const int failing : {0, 1}) {
+    CAPTURE(failing);
+    std::remove(dir.file("out.csv").c_str());
+    const std::string command = "timeout 300 " + mpirun + " --oversubscribe -n 1 " + (failing == 0 ? bad : good) +
+                                " : -n 1 " + (failing == 0 ? good : bad) + " > '" + dir.file("mpi.out") + "' 2> '" +
+                                dir.file("mpi.err") + "'";
+    const int status = std::system(command.c_str());
+    const std::string err = slurp(dir.file("mpi.err"));
+    CAPTURE(err);
+    REQUIRE(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 2);  // 124 would be timeout's: a hang
+    CHECK(err.find("bmm sweep: error: ") != std::string::npos);
+    CHECK(err.find("missing") != std::string::npos);
+    if (failing == 1) CHECK(err.find("rank 1: ") != std::string::npos);
+    CHECK(slurp(dir.file("mpi.out")).empty());
+    CHECK(!std::filesystem::exists(dir.file("out.csv")));
+  }
 }
 
 TEST_CASE("bmm sweep: errors are one line, exit 2") {

@@ -1,7 +1,9 @@
 // Regression tests for what the fuzzers (tests/fuzz) and the CLI bad-input matrix
 // (test_cli_bad_input.cpp) found; docs/RELIABILITY.md lists each finding and its fix. Every input
 // here also lives in the fuzz seed corpus, so the fuzz build replays it too.
+#include "bmm/engine/sweep.hpp"
 #include "bmm/io/bingham_json.hpp"
+#include "bmm/io/mixture_json.hpp"
 #include "bmm/io/samples_csv.hpp"
 #include "bmm/io/sequence.hpp"
 #include "bmm/io/text.hpp"
@@ -95,4 +97,30 @@ TEST_CASE("fuzz finding 2: mixture weights whose sum overflows are rejected, not
   // The largest sums that do not overflow still normalize.
   const auto big = bmm::BinghamMixture::from_unnormalized({8e307, 8e307}, two);
   CHECK(big.weight(0) == 0.5);
+}
+
+TEST_CASE("fuzz finding 3: the sweep config reader rejects an out-of-range literal with invalid_argument") {
+  // read_sweep_config caught parse_error only; nlohmann's out_of_range (406) for a literal beyond the
+  // double range escaped and terminated `bmm sweep --config`. The fuzzer's input is kept in the corpus
+  // (tests/fuzz/corpus/sweep_config/regression_number_overflow.json); this is its essence.
+  const auto sweep_error = [](const std::string& text) -> std::string {
+    try {
+      (void)bmm::read_sweep_config(text, "grid.json", bmm::table1_grid());
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return {};
+  };
+  const std::string e = sweep_error("{\"particles\": [3006666E666666]}");
+  CHECK(e.rfind("grid.json: not valid JSON (number out of range", 0) == 0);
+  CHECK(e.find("[json.exception") == std::string::npos);
+  CHECK(printable(e));
+  // A binary byte in the quoted token stays printable.
+  const std::string binary = sweep_error(std::string("{\"kappa\": [1e999\x0e\x00]}", 20));
+  CHECK(binary.rfind("grid.json: not valid JSON (", 0) == 0);
+  CHECK(printable(binary));
+  // The mixture reader shares the message (and now escapes quoted bytes, as the Bingham reader did).
+  const std::string mixture = error_of([] { (void)bmm::io::parse_mixture_json("{\"components\": [\x01", "m.json"); });
+  CHECK(mixture.rfind("m.json: ", 0) == 0);
+  CHECK(printable(mixture));
 }

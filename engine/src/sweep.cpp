@@ -3,6 +3,7 @@
 #include "bmm/engine/filters.hpp"
 #include "bmm/kernels/normalizer.hpp"
 #include "bmm/models/measurement_models.hpp"
+#include "json_error.hpp"
 
 #include <nlohmann/json.hpp>
 #include <oneapi/tbb/blocked_range.h>
@@ -519,8 +520,8 @@ SweepGrid read_sweep_config(std::string_view json_text, std::string_view source,
   Json j;
   try {
     j = Json::parse(json_text);
-  } catch (const Json::parse_error& e) {
-    throw std::invalid_argument(std::string(source) + ": not valid JSON (" + e.what() + ")");
+  } catch (const Json::exception& e) {
+    throw std::invalid_argument(std::string(source) + ": not valid JSON (" + detail::json_error_message(e) + ")");
   }
   if (!j.is_object()) throw std::invalid_argument(std::string(source) + ": expected a JSON object of sweep fields");
   SweepGrid g = base;

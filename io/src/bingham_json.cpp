@@ -2,6 +2,7 @@
 #include "bmm/io/bingham_json.hpp"
 
 #include "bmm/io/text.hpp"
+#include "json_error.hpp"
 #include "printable.hpp"
 
 #include <nlohmann/json.hpp>
@@ -63,15 +64,7 @@ Bingham parse_bingham_json(std::string_view text, std::string_view source_view) 
   try {
     j = Json::parse(text);
   } catch (const Json::exception& e) {
-    // what() is "[json.exception.parse_error.101] parse error at line L, column C: ..." or, for a
-    // literal beyond the double range such as 1e400, "[json.exception.out_of_range.406] number
-    // overflow parsing '1e400'": drop the bracketed tag.
-    std::string message = e.what();
-    if (const auto tag_end = message.find("] "); message.rfind("[json.exception.", 0) == 0 && tag_end != std::string::npos)
-      message.erase(0, tag_end + 2);
-    if (e.id == 406) message = "number out of range (" + message + ")";
-    // nlohmann quotes the last token read: raw bytes of a binary file, or megabytes of a huge string.
-    throw Error(source + ": " + detail::printable(message, 300));
+    throw Error(source + ": " + detail::json_error_message(e));
   }
   if (!j.is_object()) throw Error(source + ": expected a JSON object " + kFormat + ", got " + type_name(j));
 

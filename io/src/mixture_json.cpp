@@ -3,6 +3,7 @@
 
 #include "bmm/io/bingham_json.hpp"
 #include "bmm/io/text.hpp"
+#include "json_error.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -86,12 +87,7 @@ BinghamMixture parse_mixture_json(std::string_view text, std::string_view source
   try {
     j = Json::parse(text);
   } catch (const Json::exception& e) {
-    // As in bingham_json: drop nlohmann's bracketed tag, name an overflowing literal.
-    std::string message = e.what();
-    if (const auto tag_end = message.find("] "); message.rfind("[json.exception.", 0) == 0 && tag_end != std::string::npos)
-      message.erase(0, tag_end + 2);
-    if (e.id == 406) message = "number out of range (" + message + ")";
-    throw Error(source + ": " + message);
+    throw Error(source + ": " + detail::json_error_message(e));
   }
   if (!j.is_object()) throw Error(source + ": expected a JSON object " + std::string(kFormat) + ", got " + type_name(j));
   const auto it = j.find("components");

@@ -3,12 +3,26 @@
 #include "bmm/io/bingham_json.hpp"
 #include "bmm/io/text.hpp"
 
+#include <cstddef>
 #include <cstdio>
 #include <iostream>
 #include <iterator>
 #include <stdexcept>
 
 namespace bmm::cli {
+
+int report_error(const std::string& command, std::string message) {
+  // CLI11 and the library may put newlines in their messages, and a control byte quoted from a binary
+  // file must not reach the terminal (readers escape what they quote; this is the net under them).
+  for (char& ch : message) {
+    if (ch == '\n' || ch == '\r' || ch == '\t') ch = ' ';
+    else if (static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f) ch = '?';
+  }
+  constexpr std::size_t kMaxMessage = 1000;
+  if (message.size() > kMaxMessage) message = message.substr(0, kMaxMessage) + "...";
+  std::cerr << (command.empty() ? "bmm" : "bmm " + command) << ": error: " << message << std::endl;
+  return kExitError;
+}
 
 void require(const std::string& value, std::string_view what) {
   if (value.empty()) throw std::invalid_argument(std::string(what) + " is required");

@@ -33,6 +33,12 @@ void add_sweep_command(CLI::App& app, Commands& commands);
 void add_egi_command(CLI::App& app, Commands& commands);          // egi.cpp
 void add_plot_errors_command(CLI::App& app, Commands& commands);  // plot.cpp
 
+/// The exit status of every failure.
+constexpr int kExitError = 2;
+/// Writes the one error line "bmm[ COMMAND]: error: MESSAGE" to standard error and returns kExitError.
+/// One printable line whatever the message: newlines and control bytes are replaced, long messages cut.
+int report_error(const std::string& command, std::string message);
+
 /// Throws std::invalid_argument("WHAT is required") if `value` is empty. Used instead of CLI11's
 /// required(), which CLI11 checks before unknown arguments and so would hide "--bogus" behind it.
 void require(const std::string& value, std::string_view what);

@@ -15,28 +15,12 @@
 
 namespace {
 
-constexpr int kExitError = 2;
-
 // The subcommand the user named: the first argument that is one (the top level takes no values).
 std::string subcommand_name(int argc, char** argv, const bmm::cli::Commands& commands) {
   for (int i = 1; i < argc; ++i)
     for (const auto& c : commands)
       if (c.app->get_name() == argv[i]) return c.app->get_name();
   return {};
-}
-
-int report(const std::string& command, std::string message) {
-  // One printable line, whatever the message: CLI11 and the library may put newlines in theirs, and
-  // a control byte quoted from a binary file must not reach the terminal (readers escape what they
-  // quote; this is the net under them). Long messages are cut.
-  for (char& ch : message) {
-    if (ch == '\n' || ch == '\r' || ch == '\t') ch = ' ';
-    else if (static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f) ch = '?';
-  }
-  constexpr std::size_t kMaxMessage = 1000;
-  if (message.size() > kMaxMessage) message = message.substr(0, kMaxMessage) + "...";
-  std::cerr << (command.empty() ? "bmm" : "bmm " + command) << ": error: " << message << '\n';
-  return kExitError;
 }
 
 }  // namespace
@@ -70,27 +54,27 @@ int main(int argc, char** argv) {
   for (const auto& c : commands) names += (names.empty() ? "" : ", ") + c.app->get_name();
   // The first argument that is not a flag must be a subcommand (the top level has no positionals).
   if (argc > 1 && argv[1][0] != '-' && command.empty())
-    return report("", "unknown subcommand '" + std::string(argv[1]) + "' (expected one of " + names + ")");
+    return bmm::cli::report_error("", "unknown subcommand '" + std::string(argv[1]) + "' (expected one of " + names + ")");
   try {
     app.parse(argc, argv);
   } catch (const CLI::Success& e) {  // --help, --help-all, --version: print to stdout, exit 0
     app.exit(e, std::cout, std::cerr);
     std::cout.flush();
-    return std::cout ? 0 : report(command, "cannot write to standard output");
+    return std::cout ? 0 : bmm::cli::report_error(command, "cannot write to standard output");
   } catch (const CLI::ParseError& e) {
-    return report(command, std::string(e.what()) + " (see 'bmm " + (command.empty() ? "" : command + " ") + "--help')");
+    return bmm::cli::report_error(command, std::string(e.what()) + " (see 'bmm " + (command.empty() ? "" : command + " ") + "--help')");
   }
   if (app.get_subcommands().empty())
-    return report("", "a subcommand is required: one of " + names + " (see 'bmm --help')");
+    return bmm::cli::report_error("", "a subcommand is required: one of " + names + " (see 'bmm --help')");
   try {
     for (const auto& c : commands)
       if (c.app->parsed()) c.run();
   } catch (const std::bad_alloc&) {
-    return report(command, "out of memory");
+    return bmm::cli::report_error(command, "out of memory");
   } catch (const std::length_error& e) {  // a vector asked for more than max_size(), e.g. -n 1e19
-    return report(command, std::string("requested size too large (") + e.what() + ")");
+    return bmm::cli::report_error(command, std::string("requested size too large (") + e.what() + ")");
   } catch (const std::exception& e) {
-    return report(command, e.what());
+    return bmm::cli::report_error(command, e.what());
   }
   return 0;
 }

@@ -27,6 +27,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -60,7 +61,7 @@ Quaternion read_truth_file(const std::string& path) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(input.text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, or out_of_range for a literal like 1e400
     throw std::invalid_argument(input.source + ": not valid JSON (" + e.what() + ")");
   }
   if (j.is_object() && j.contains("sequences") && !j.contains("orientation"))
@@ -275,18 +276,48 @@ std::vector<SweepMetrics> gather(const World& w, std::size_t total, const std::v
   return all;
 }
 
+// The lowest rank whose setup failed, or -1 if none did. Every rank must take part: a file missing on
+// one node fails only there, and a rank that went on alone would wait in the gather for ever.
+int first_failed_rank(const World& w, bool failed) {
+#ifdef BMM_WITH_MPI
+  if (w.mpi && w.size > 1) {
+    int mine = failed ? w.rank : w.size, lowest = w.size;
+    MPI_Allreduce(&mine, &lowest, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    return lowest == w.size ? -1 : lowest;
+  }
+#endif
+  return failed ? w.rank : -1;
+}
+
 void run_sweep_command(const SweepArgs& args) {
   const World world = init_world();
   Setup setup;
   std::vector<Parametrization> grid;
+  std::exception_ptr setup_error;
   try {
     setup = parse_setup(args);
     grid = parametrizations(setup.grid);
   } catch (...) {
-    // Every rank reads the same input and fails the same way: rank 0 reports, the others stay quiet.
+    setup_error = std::current_exception();
+  }
+  if (const int reporter = first_failed_rank(world, setup_error != nullptr); reporter >= 0) {
+    if (!world.mpi || world.size == 1) std::rethrow_exception(setup_error);
+    // One message, from the lowest failing rank (usually every rank fails alike), printed before any
+    // rank exits: mpirun ends the job at the first non-zero exit, and the line could be lost.
+    if (world.rank == reporter) {
+      try {
+        std::rethrow_exception(setup_error);
+      } catch (const std::exception& e) {
+        report_error("sweep", (world.rank == 0 ? "" : "rank " + std::to_string(world.rank) + ": ") + e.what());
+      } catch (...) {
+        report_error("sweep", "rank " + std::to_string(world.rank) + ": unknown error");
+      }
+    }
+#ifdef BMM_WITH_MPI
+    MPI_Barrier(MPI_COMM_WORLD);
+#endif
     finalize_world(world);
-    if (world.rank != 0) std::exit(2);
-    throw;
+    std::exit(kExitError);
   }
   try {
     std::vector<std::size_t> mine;
