@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <csetjmp>
+#include <exception>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -19,9 +20,17 @@ struct PngSink {
   char message[256] = "";
 };
 
+// No C++ exception may cross libpng's C frames: an allocation failure becomes a libpng error (its
+// longjmp leaves from here only after the catch block has ended).
 void append_bytes(png_structp png, png_bytep data, png_size_t length) {
   auto* sink = static_cast<PngSink*>(png_get_io_ptr(png));
-  sink->bytes.append(reinterpret_cast<const char*>(data), length);
+  bool out_of_memory = false;
+  try {
+    sink->bytes.append(reinterpret_cast<const char*>(data), length);
+  } catch (const std::exception&) {  // bad_alloc, length_error
+    out_of_memory = true;
+  }
+  if (out_of_memory) png_error(png, "out of memory for the encoded image");
 }
 void flush_nothing(png_structp) {}
 
