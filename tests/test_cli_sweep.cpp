@@ -96,6 +96,26 @@ std::string find_on_path(const std::string& name) {
   return {};
 }
 
+// mpirun's path, ready to run as root and under ASan; empty (with a note why) if the test must be
+// skipped: no launcher, or a bmm built without MPI.
+std::string prepare_mpirun(const TempDir& dir) {
+  const std::string mpirun = find_on_path("mpirun");
+  const auto help = run_bmm(dir, {"sweep", "--help"});
+  if (mpirun.empty() || help.out.find("built with MPI") == std::string::npos) {
+    MESSAGE("skipped: " << (mpirun.empty() ? "no mpirun on PATH" : "bmm is built without MPI"));
+    return {};
+  }
+  ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
+  ::setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
+  // Open MPI does not free its own allocations at MPI_Finalize; in the ASan build LeakSanitizer would
+  // report those (inside libmpi, not ours) and fail the run. Leak checking stays on everywhere else.
+  if (const char* asan = std::getenv("ASAN_OPTIONS")) {
+    const std::string options = std::string(asan) + ":detect_leaks=0";
+    ::setenv("ASAN_OPTIONS", options.c_str(), 1);
+  }
+  return mpirun;
+}
+
 }  // namespace
 
 TEST_CASE("bmm sweep: CSV rows and columns, metrics equal a direct computation, same for 1 and 2 threads") {
@@ -158,13 +178,9 @@ TEST_CASE("bmm sweep: CSV rows and columns, metrics equal a direct computation, 
 }
 
 TEST_CASE("bmm sweep under mpirun -n 2: byte-identical CSV") {
-  const std::string mpirun = find_on_path("mpirun");
   TempDir dir;
-  const auto help = run_bmm(dir, {"sweep", "--help"});
-  if (mpirun.empty() || help.out.find("built with MPI") == std::string::npos) {
-    MESSAGE("skipped: " << (mpirun.empty() ? "no mpirun on PATH" : "bmm is built without MPI"));
-    return;
-  }
+  const std::string mpirun = prepare_mpirun(dir);
+  if (mpirun.empty()) return;
   REQUIRE(run_bmm(dir, {"synth", "filter", "--seed", "3", "--out-dir", dir.file("filter")}).status == 0);
   REQUIRE(run_bmm(dir, {"synth", "control", "--seed", "3", "--out-dir", dir.file("control")}).status == 0);
   // Baselines on (histogram on a small grid), product weights both ways: 2 SMC + 4 M+R + raw, average
@@ -179,14 +195,6 @@ TEST_CASE("bmm sweep under mpirun -n 2: byte-identical CSV") {
   single.push_back(dir.file("single.csv"));
   REQUIRE(run_bmm(dir, single).status == 0);
 
-  ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
-  ::setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
-  // Open MPI does not free its own allocations at MPI_Finalize; in the ASan build LeakSanitizer would
-  // report those (inside libmpi, not ours) and fail the run. Leak checking stays on everywhere else.
-  if (const char* asan = std::getenv("ASAN_OPTIONS")) {
-    const std::string options = std::string(asan) + ":detect_leaks=0";
-    ::setenv("ASAN_OPTIONS", options.c_str(), 1);
-  }
   std::string command = mpirun + " -n 2 --oversubscribe " + BMM_CLI_PATH;
   for (const auto& a : args) command += " '" + a + "'";
   command += " '" + dir.file("mpi.csv") + "' > '" + dir.file("mpi.out") + "' 2> '" + dir.file("mpi.err") + "'";
@@ -201,21 +209,11 @@ TEST_CASE("bmm sweep under mpirun: a setup error on one rank only ends every ran
   // A file missing on one node: rank 0 or rank 1 alone fails to read its input. Open MPI's MPMD form
   // (`mpirun -n 1 A : -n 1 B`) gives the two ranks different arguments. Before the ranks agreed on
   // setup failures, the healthy rank went on and waited in the gather for ever (`timeout` ends that).
-  const std::string mpirun = find_on_path("mpirun");
   TempDir dir;
-  const auto help = run_bmm(dir, {"sweep", "--help"});
-  if (mpirun.empty() || help.out.find("built with MPI") == std::string::npos) {
-    MESSAGE("skipped: " << (mpirun.empty() ? "no mpirun on PATH" : "bmm is built without MPI"));
-    return;
-  }
+  const std::string mpirun = prepare_mpirun(dir);
+  if (mpirun.empty()) return;
   REQUIRE(run_bmm(dir, {"synth", "control", "--seed", "3", "--out-dir", dir.file("control")}).status == 0);
   const std::string config = dir.write("grid.json", kConfig);
-  ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
-  ::setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
-  if (const char* asan = std::getenv("ASAN_OPTIONS")) {  // as above: Open MPI's own unfreed allocations
-    const std::string options = std::string(asan) + ":detect_leaks=0";
-    ::setenv("ASAN_OPTIONS", options.c_str(), 1);
-  }
   const std::string good = std::string(BMM_CLI_PATH) + " sweep '" + dir.file("control") + "' --config '" + config +
                            "' --threads 1 --csv '" + dir.file("out.csv") + "'";
   const std::string bad = std::string(BMM_CLI_PATH) + " sweep '" + dir.file("missing") + "' --config '" + config +
