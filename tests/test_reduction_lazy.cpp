@@ -217,6 +217,31 @@ TEST_CASE("lazy Runnalls equals the plain greedy: identical, great-circle, unifo
   check_against_reference(same, 5, RunnallsOptions{.negligible_weight = 0});
 }
 
+TEST_CASE("lazy Runnalls equals the plain greedy: sizes around the reducer's blocks of 32 and SIMD width, with ties") {
+  // The reducer keeps each row's least key per block of 32 columns (bounds that may be stale after
+  // an increase) and scans row minima 8 at a time: sizes just below, at and above those widths,
+  // and repeated components (equal keys, broken by slot order) exercise the block edges, the
+  // partial last block and the SIMD tails.
+  std::mt19937_64 rng(3233);
+  const Bingham a = random_bingham(rng, -200, -20), b = random_bingham(rng, -200, -20);
+  for (const std::size_t n : {7u, 9u, 31u, 32u, 33u, 64u, 65u}) {
+    CAPTURE(n);
+    std::vector<Bingham> c;
+    std::vector<double> weights;
+    std::uniform_real_distribution<double> w(0.2, 1.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      // Every third component a copy of a or b with one of two weights: many equal pair costs.
+      if (i % 3 == 0) c.push_back(i % 2 == 0 ? a : b), weights.push_back(i % 4 == 0 ? 0.5 : 0.25);
+      else c.push_back(random_bingham(rng, -300, -5)), weights.push_back(w(rng));
+    }
+    const BinghamMixture m = BinghamMixture::from_unnormalized(weights, c);
+    for (const std::size_t n_max : {std::size_t{1}, n / 3 + 1}) {
+      CAPTURE(n_max);
+      check_against_reference(m, n_max, RunnallsOptions{.negligible_weight = 0});
+    }
+  }
+}
+
 namespace {
 /// The basis turned by a rotation of `angle` radians about a fixed axis (left quaternion product).
 Eigen::Matrix4d turned(const Eigen::Matrix4d& V, double angle) {

@@ -340,13 +340,18 @@ std::string RunnallsOptions::validate() const {
 /// Per pair: the key (a lower bound, or the exact cost) in a full symmetric n x n table (rows are
 /// scanned; dead slots and the diagonal hold +inf), and, at s * n + t for s < t, the key's level and
 /// the lower bound the merge rule may use. Each row keeps its least partner in the full greedy's
-/// order (key, lower slot, higher slot), so the least key overall is a scan of n rows.
+/// order (key, lower slot, higher slot), so the least key overall is a scan of n row minima. When
+/// half of the slots are dead, the live ones are renumbered in order and n shrinks (compact).
 struct RunnallsReducer::Workspace {
   /// What a pair's key is: only the merge rule's bound (0), also its curvature bound (1), also its
   /// Jensen-Shannon bound (2), the exact cost (3).
   static constexpr std::uint8_t kExact = 3;
   /// Pairs refined together (TBB-parallel).
   static constexpr std::size_t kBatch = 16;
+  /// Exact costs of one level computed TBB-parallel from this many on.
+  static constexpr std::size_t kParallelFits = 8;
+  /// Tables of at least this many slots are compacted when half of their slots have died.
+  static constexpr std::size_t kCompactFrom = 64;
   static constexpr double kInf = std::numeric_limits<double>::infinity();
 
   std::size_t n = 0;
@@ -372,16 +377,87 @@ struct RunnallsReducer::Workspace {
   // Jensen-Shannon and exact-cost jobs of one level with their matrices and eigenvalues.
   std::array<std::uint32_t, kBatch> pending, js_job, exact_job;
   std::array<Eigen::Matrix4d, kBatch> js_matrix, exact_matrix;
-  std::array<Eigen::Vector4d, kBatch> js_eigen, exact_eigen;
-  std::array<const Eigen::Matrix4d*, Batch::size> matrix_ptr;
+  // Both kinds' eigenvalue problems of a level go through the SIMD lanes together (fewer
+  // half-empty calls): the Jensen-Shannon ones first, then the exact ones.
+  std::array<const Eigen::Matrix4d*, 2 * kBatch> level_matrix;
+  std::array<Eigen::Vector4d, 2 * kBatch> level_eigen;
+  std::array<PairCost, kBatch> exact_result;
   std::array<Candidate, kBatch + 1> top;  // the least row minima of a round, sorted
   std::vector<double> fresh;
-  std::vector<std::uint32_t> scratch;
+  std::vector<std::uint32_t> scratch, new_index;
   std::vector<double> out_weights;
   std::vector<Bingham> out_components;
   /// Per slot the curvature bound's fields (field f of slot s at f * n + s), and a merged
   /// component's bounds against every slot.
   std::vector<double> fields, packed_bound;
+  /// The live slots' fields compacted (position p at f * n + p; slot live_slot[p], position
+  /// position_of[s]), so that a merged component's bounds are computed against the live slots
+  /// only (a dead slot leaves by a swap with the last position; each lane's bound depends on its
+  /// own pair only, so positions do not change the bits).
+  std::vector<double> live_fields;
+  std::vector<std::uint32_t> live_slot, position_of;
+  std::size_t n_live_fields = 0;
+
+  void copy_fields(std::uint32_t s, std::size_t p) {
+    for (int f = 0; f < kCurvatureFields; ++f) live_fields[f * n + p] = fields[f * n + s];
+  }
+  /// Renumbers the live slots 0 .. L - 1 in their order (so the tie order (key, lower slot,
+  /// higher slot) is unchanged) and shrinks every table to L x L: the tables are what the
+  /// bookkeeping's time goes into (cache misses), and after L <= n / 2 merges most of an n x n
+  /// table is dead. Values are copied, not recomputed: the same bits. `assignment` holds live slots.
+  void compact(std::span<std::uint32_t> assignment) {
+    const std::size_t L = live.size();
+    new_index.resize(n);
+    for (std::uint32_t r = 0; r < L; ++r) new_index[live[r]] = r;
+    // In place, forwards: every destination index is <= its source (live is ascending, L <= n),
+    // and every later source is beyond it.
+    for (std::uint32_t r = 0; r < L; ++r) {
+      const std::uint32_t s = live[r];
+      weight[r] = weight[s];
+      entropy[r] = entropy[s];
+      log_F[r] = log_F[s];
+      kmax[r] = kmax[s];
+      scatter[r] = scatter[s];
+      parameter[r] = parameter[s];
+      mode[r] = mode[s];
+      if (r != s) component[r] = component[s];
+      row_key[r] = row_key[s];
+      best[r] = new_index[best[s]];
+    }
+    for (int f = 0; f < kCurvatureFields; ++f)
+      for (std::uint32_t r = 0; r < L; ++r) fields[f * L + r] = fields[f * n + live[r]];
+    for (std::uint32_t r = 0; r < L; ++r)
+      for (std::uint32_t q = 0; q < L; ++q) {
+        const std::size_t from = static_cast<std::size_t>(live[r]) * n + live[q], to = static_cast<std::size_t>(r) * L + q;
+        key[to] = key[from];
+        lower[to] = lower[from];
+        level[to] = level[from];
+      }
+    for (std::uint32_t& slot : assignment)
+      if (slot != MixtureReducer::kRemoved) slot = new_index[slot];
+    n = L;
+    for (std::uint32_t r = 0; r < L; ++r) live[r] = r;
+    blocks = (n + kBlock - 1) / kBlock;
+    for (std::uint32_t r = 0; r < L; ++r) rebuild_blocks(r);  // exact minima: best and row_key stay right
+    init_live_fields();
+  }
+  void init_live_fields() {
+    live_fields.resize(kCurvatureFields * n);
+    live_slot.resize(n);
+    position_of.resize(n);
+    n_live_fields = 0;
+    for (const std::uint32_t s : live) {
+      live_slot[n_live_fields] = s;
+      position_of[s] = static_cast<std::uint32_t>(n_live_fields);
+      copy_fields(s, n_live_fields++);
+    }
+  }
+  void remove_live_fields(std::uint32_t b) {
+    const std::uint32_t p = position_of[b], last_slot = live_slot[--n_live_fields];
+    copy_fields(last_slot, p);
+    live_slot[p] = last_slot;
+    position_of[last_slot] = p;
+  }
 
   std::size_t at(std::uint32_t s, std::uint32_t t) const {
     return s < t ? static_cast<std::size_t>(s) * n + t : static_cast<std::size_t>(t) * n + s;
@@ -395,45 +471,95 @@ struct RunnallsReducer::Workspace {
     const std::uint32_t t = best[s];
     return {key[static_cast<std::size_t>(s) * n + t], std::min(s, t), std::max(s, t)};
   }
-  /// The least partner of s: the least key, and among equal keys the lowest t (which is also the
-  /// least pair (min, max) of the row).
-  void rescan(std::uint32_t s) {
+  /// Row s's entries [kBlock j, kBlock (j + 1)) have a lower bound on their least key in
+  /// block_min[s * blocks + j] (exact after rebuild_blocks; a key that goes down lowers it; one that
+  /// goes up leaves it, stale but still a bound, until a rescan looks at that block), so that
+  /// finding a row's least partner reads `blocks` minima and about one block instead of the n keys
+  /// (a plain row scan was ~17% of the reducer's time: ~12k per reduction of 280, one per refined
+  /// pair and side; blocks of 16 measured slower, of 64 the same).
+  static constexpr std::size_t kBlock = 32;
+  std::size_t blocks = 0;
+  std::vector<double> block_min;
+  /// Per row: the key of its least partner, key(s, best[s]), contiguous so that a round's
+  /// selection reads n doubles instead of n scattered table entries.
+  std::vector<double> row_key;
+
+  /// The least key of row s's block j (the keys are never NaN).
+  double scan_block(std::uint32_t s, std::size_t j) const {
     const double* row = key.data() + static_cast<std::size_t>(s) * n;
-    // One SIMD pass: per lane the least key and its first column (a lane updates only on a
-    // strictly smaller key), then the least key over the lanes and its lowest column. Columns are
-    // carried as doubles (exact below 2^53). The keys are never NaN.
+    const std::size_t end = std::min(n, (j + 1) * kBlock);
+    std::size_t t = j * kBlock;
+    double low = kInf;
     constexpr std::size_t L = Batch::size;
-    alignas(64) double lanes[L];
-    for (std::size_t l = 0; l < L; ++l) lanes[l] = static_cast<double>(l);
-    Batch column = Batch::load_aligned(lanes), low(kInf), arg(static_cast<double>(s));
-    const Batch step(static_cast<double>(L));
-    std::size_t t0 = 0;
-    for (; t0 + L <= n; t0 += L, column += step) {
-      const Batch k = Batch::load_unaligned(row + t0);
-      const auto less = k < low;
-      low = xsimd::select(less, k, low);
-      arg = xsimd::select(less, column, arg);
+    if (L <= kBlock && end - t == kBlock) {
+      Batch m(kInf);
+      for (; t < end; t += L) m = xsimd::min(m, Batch::load_unaligned(row + t));
+      alignas(64) double lanes[L];
+      m.store_aligned(lanes);
+      for (std::size_t l = 0; l < L; ++l) low = std::min(low, lanes[l]);
+      return low;
     }
-    double best_key = kInf, best_arg = static_cast<double>(s);
-    alignas(64) double low_l[L], arg_l[L];
-    low.store_aligned(low_l);
-    arg.store_aligned(arg_l);
-    for (std::size_t l = 0; l < L; ++l)
-      if (low_l[l] < best_key || (low_l[l] == best_key && low_l[l] < kInf && arg_l[l] < best_arg)) best_key = low_l[l], best_arg = arg_l[l];
-    for (; t0 < n; ++t0)
-      if (row[t0] < best_key) best_key = row[t0], best_arg = static_cast<double>(t0);
-    best[s] = static_cast<std::uint32_t>(best_arg);
+    for (; t < end; ++t) low = std::min(low, row[t]);
+    return low;
   }
-  /// Pair (s, t)'s key changed (both table entries already set): keeps best[s] right.
+  void rebuild_blocks(std::uint32_t s) {
+    for (std::size_t j = 0; j < blocks; ++j) block_min[s * blocks + j] = scan_block(s, j);
+  }
+  /// Entry (s, t) is now `now` (already written): keeps block_min a lower bound.
+  void block_changed(std::uint32_t s, std::uint32_t t, double now) {
+    double& m = block_min[s * blocks + t / kBlock];
+    if (now < m) m = now;
+  }
+  /// The least partner of s: the least key, and among equal keys the lowest t (which is also the
+  /// least pair (min, max) of the row); s itself when every key is +inf. The block of least
+  /// (bound, index) is scanned; if its bound was stale it is corrected and the search repeats.
+  /// Once it is exact, every other block's keys are >= their bounds >= this one, and an earlier
+  /// block of equal bound would have been chosen first: it holds the least key, lowest t first.
+  void rescan(std::uint32_t s) {
+    double* m = block_min.data() + s * blocks;
+    std::size_t j_best = 0;
+    double low = 0;
+    for (;;) {
+      j_best = 0;
+      low = m[0];
+      for (std::size_t j = 1; j < blocks; ++j)
+        if (m[j] < low) low = m[j], j_best = j;  // strictly less: the lowest block among equal bounds
+      if (!(low < kInf)) break;  // every bound +inf: every key +inf
+      const double exact = scan_block(s, j_best);
+      if (exact == low) break;
+      m[j_best] = exact;
+    }
+    std::uint32_t arg = s;
+    if (low < kInf) {
+      const double* row = key.data() + static_cast<std::size_t>(s) * n;
+      std::size_t t = j_best * kBlock;
+      while (row[t] != low) ++t;  // the block holds its minimum
+      arg = static_cast<std::uint32_t>(t);
+    }
+    best[s] = arg;
+    row_key[s] = low;
+  }
+  /// Pair (s, t)'s key changed (both table entries already set): keeps best[s] and row_key[s] right.
   void changed(std::uint32_t s, std::uint32_t t) {
     if (best[s] == t) {
       rescan(s);
     } else {
       const Candidate now = row_min(s), with_t{full(s, t), std::min(s, t), std::max(s, t)};
       if (before(with_t, now)) best[s] = t;
+      row_key[s] = full(s, best[s]);
     }
   }
-  void set_key(std::uint32_t s, std::uint32_t t, double k) { full(s, t) = full(t, s) = k; }
+  void set_key(std::uint32_t s, std::uint32_t t, double k) {
+    full(s, t) = full(t, s) = k;
+    block_changed(s, t, k);
+    block_changed(t, s, k);
+  }
+  /// Slot b is dead: its row and column become +inf.
+  void kill(std::uint32_t b) {
+    for (std::uint32_t t = 0; t < n; ++t) full(t, b) = full(b, t) = kInf;  // the bounds stay valid
+    for (std::size_t j = 0; j < blocks; ++j) block_min[b * blocks + j] = kInf;
+    row_key[b] = kInf;
+  }
 
   ComponentView view(std::uint32_t s) const { return {weight[s], scatter[s], parameter[s], mode[s], log_F[s]}; }
   /// What the bounds of pair (s, t) are lowered by (see the header).
@@ -461,6 +587,9 @@ struct RunnallsReducer::Workspace {
   void reserve(std::size_t m) {
     for (auto* v : {&weight, &entropy, &log_F, &kmax, &out_weights, &fresh, &packed_bound}) v->reserve(m);
     fields.reserve(kCurvatureFields * m);
+    live_fields.reserve(kCurvatureFields * m);
+    live_slot.reserve(m);
+    position_of.reserve(m);
     scatter.reserve(m);
     parameter.reserve(m);
     mode.reserve(m);
@@ -469,7 +598,10 @@ struct RunnallsReducer::Workspace {
     live.reserve(m);
     best.reserve(m);
     scratch.reserve(m);
+    new_index.reserve(m);
     key.reserve(m * m);
+    block_min.reserve(m * ((m + kBlock - 1) / kBlock));
+    row_key.reserve(m);
     lower.reserve(m * m);
     level.reserve(m * m);
     batch.reserve(kBatch);
@@ -526,7 +658,7 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
   }
 
   // Slots 0 .. n - 1 hold the participants in input order.
-  const std::size_t n = inputs.size();
+  std::size_t n = inputs.size();  // the table size; shrinks when the tables are compacted
   w.reserve(n);
   w.n = n;
   for (auto* v : {&w.weight, &w.entropy, &w.log_F, &w.kmax}) v->resize(n);
@@ -550,6 +682,9 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
     w.lower.resize(n * n);
     w.level.assign(n * n, 1);
     w.best.resize(n);
+    w.row_key.resize(n);
+    w.blocks = (n + Workspace::kBlock - 1) / Workspace::kBlock;
+    w.block_min.resize(n * w.blocks);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1), [&](const tbb::blocked_range<std::size_t>& rows) {
       for (std::size_t s = rows.begin(); s != rows.end(); ++s) {
         w.key[s * n + s] = Workspace::kInf;
@@ -562,13 +697,21 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
       }
     });
     summary.bound_evaluations += n * (n - 1) / 2;
+    w.init_live_fields();
     tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, static_cast<std::uint32_t>(n), 16),
                       [&](const tbb::blocked_range<std::uint32_t>& rows) {
-                        for (std::uint32_t s = rows.begin(); s != rows.end(); ++s) w.rescan(s);
+                        for (std::uint32_t s = rows.begin(); s != rows.end(); ++s) {
+                          w.rebuild_blocks(s);
+                          w.rescan(s);
+                        }
                       });
   }
 
   while (w.live.size() > n_max) {
+    if (w.live.size() * 2 <= n && n >= Workspace::kCompactFrom) {
+      w.compact(assignment);
+      n = w.n;
+    }
     // The rows' least pairs in the full greedy's order (each pair once). If the first is an exact
     // cost it is no larger than any key, hence than any cost: the next merge. Otherwise refine the
     // bounds that come before the first exact cost (at most kBatch, in parallel) and look again.
@@ -580,15 +723,40 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
     std::size_t kept = 0;
     Workspace::Candidate* top = w.top.data();
     auto exact = [&](const Workspace::Candidate& c) { return w.level[w.at(c.a, c.b)] == Workspace::kExact; };
-    for (const std::uint32_t s : w.live) {
-      const Workspace::Candidate c = w.row_min(s);
+    // Rows are visited in slot order (dead slots have row_key +inf), Batch::size at a time: most
+    // are behind the last kept candidate by key alone (one SIMD comparison; ties need the full
+    // order, so they pass), and only those that pass are looked at one by one.
+    double threshold_key = Workspace::kInf;  // keys above it cannot enter top
+    bool last_exact = false;                 // top[kept - 1] is an exact cost
+    bool closed = false;                     // kept == cap or last_exact: only what comes before top[kept - 1] enters
+    auto visit = [&](std::uint32_t s) {
+      const std::uint32_t t = w.best[s];
+      const Workspace::Candidate c{w.row_key[s], std::min(s, t), std::max(s, t)};  // row_key[s] is key(s, t)
       const std::uint32_t other = c.a == s ? c.b : c.a;
-      if (!(c.a == s || w.best[other] != s)) continue;  // listed by its lower slot's row when both agree
-      if (kept > 0 && (kept == cap || exact(top[kept - 1])) && !Workspace::before(c, top[kept - 1])) continue;
-      std::size_t r = kept < cap ? kept++ : kept - 1;  // full: the last one goes
+      if (!(c.a == s || w.best[other] != s)) return;  // listed by its lower slot's row when both agree
+      if (closed && !Workspace::before(c, top[kept - 1])) return;
+      const bool full = kept == cap;
+      std::size_t r = full ? kept - 1 : kept++;  // full: the last one goes
       for (; r > 0 && Workspace::before(c, top[r - 1]); --r) top[r] = top[r - 1];
       top[r] = c;
-      if (exact(c)) kept = r + 1;
+      // Only the last kept can be exact (top is cut after its first exact cost).
+      if (exact(c)) kept = r + 1, last_exact = true;
+      else if (full || r + 1 == kept) last_exact = false;  // a bound is now the last one
+      closed = kept == cap || last_exact;
+      if (closed) threshold_key = top[kept - 1].key;
+    };
+    {
+      constexpr std::size_t L = Batch::size;
+      const double* row_key = w.row_key.data();
+      std::uint32_t s0 = 0;
+      for (; s0 + L <= n; s0 += L) {
+        const Batch k = Batch::load_unaligned(row_key + s0);
+        if (!xsimd::any((k <= Batch(threshold_key)) & (k < Batch(Workspace::kInf)))) continue;
+        for (std::uint32_t s = s0; s < s0 + L; ++s)
+          if (row_key[s] <= threshold_key && row_key[s] < Workspace::kInf) visit(s);
+      }
+      for (std::uint32_t s = s0; s < n; ++s)
+        if (row_key[s] <= threshold_key && row_key[s] < Workspace::kInf) visit(s);
     }
     w.batch.clear();
     std::size_t k_next = 0;  // the first candidate not refined: refining a pair past it is enough
@@ -624,21 +792,17 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
             w.exact_matrix[n_exact++] = merged_scatter(w.weight[a], w.scatter[a], w.weight[b], w.scatter[b]);
           }
         }
-        for (std::size_t r = 0; r < n_js; r += L) {
-          const std::size_t m = std::min(L, n_js - r);
-          for (std::size_t l = 0; l < m; ++l) w.matrix_ptr[l] = &w.js_matrix[r + l];
-          symmetric_eigenvalues_lanes(w.matrix_ptr.data(), m, w.js_eigen.data() + r);
-        }
-        for (std::size_t r = 0; r < n_exact; r += L) {
-          const std::size_t m = std::min(L, n_exact - r);
-          for (std::size_t l = 0; l < m; ++l) w.matrix_ptr[l] = &w.exact_matrix[r + l];
-          symmetric_eigenvalues_lanes(w.matrix_ptr.data(), m, w.exact_eigen.data() + r);
-        }
+        for (std::size_t r = 0; r < n_js; ++r) w.level_matrix[r] = &w.js_matrix[r];
+        for (std::size_t r = 0; r < n_exact; ++r) w.level_matrix[n_js + r] = &w.exact_matrix[r];
+        for (std::size_t r = 0; r < n_js + n_exact; r += L)
+          symmetric_eigenvalues_lanes(w.level_matrix.data() + r, std::min(L, n_js + n_exact - r), w.level_eigen.data() + r);
+        const Eigen::Vector4d* js_eigen = w.level_eigen.data();
+        const Eigen::Vector4d* exact_eigen = w.level_eigen.data() + n_js;
         for (std::size_t r = 0; r < n_js; ++r) {
           const std::uint32_t k = w.js_job[r];
           const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
           const std::size_t id = static_cast<std::size_t>(a) * n + b;
-          const double bound = jensen_shannon_from_eigenvalues(w.view(a), w.view(b), w.js_eigen[r]) - w.margin(a, b);
+          const double bound = jensen_shannon_from_eigenvalues(w.view(a), w.view(b), js_eigen[r]) - w.margin(a, b);
           w.set_key(a, b, w.lower[id] = std::max(w.lower[id], bound));
           w.level[id] = 2;
           ++w.batch[k].bounds;
@@ -646,19 +810,27 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
         auto exact = [&](std::size_t r) {
           const std::uint32_t k = w.exact_job[r];
           const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+          w.exact_result[r] = pair_cost_from_eigenvalues(w.weight[a], w.entropy[a], w.weight[b], w.entropy[b], exact_eigen[r], fit);
+        };
+        // The fits in parallel only when there are enough of them to pay for waking a second
+        // thread (a fit is ~0.6 us; a level has ~3 on average); each depends on its own pair only,
+        // so the bits do not depend on the thread count.
+        if (n_exact >= Workspace::kParallelFits) {
+          tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n_exact, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) exact(i);
+          });
+        } else {
+          for (std::size_t i = 0; i < n_exact; ++i) exact(i);
+        }
+        for (std::size_t r = 0; r < n_exact; ++r) {  // the table (and its row minima) serially
+          const std::uint32_t k = w.exact_job[r];
+          const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
           const std::size_t id = static_cast<std::size_t>(a) * n + b;
-          const PairCost c = pair_cost_from_eigenvalues(w.weight[a], w.entropy[a], w.weight[b], w.entropy[b], w.exact_eigen[r], fit);
+          const PairCost& c = w.exact_result[r];
           if (!c.clamped) w.lower[id] = std::max(w.lower[id], c.cost - w.margin(a, b));
           w.set_key(a, b, c.cost);
           w.level[id] = Workspace::kExact;
           ++w.batch[k].exact;
-        };
-        if (n_exact > 1) {
-          tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n_exact, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i) exact(i);
-          });
-        } else if (n_exact == 1) {
-          exact(0);
         }
         std::size_t next = 0;
         for (std::size_t r = 0; r < pending; ++r) {
@@ -705,16 +877,19 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
     }
     w.set_slot(a, w_ab, merged);
     w.weight[b] = 0;
-    for (std::uint32_t t = 0; t < n; ++t) w.set_key(b, t, Workspace::kInf);  // b is dead
+    w.kill(b);
+    w.remove_live_fields(b);
+    w.copy_fields(a, w.position_of[a]);
     // With the new pair's curvature bound (a few ns each in SIMD; computed now rather than when the
     // pair comes to the front: refining one at a time costs two row scans per pair), against every
-    // slot (contiguous fields; the dead slots' bounds, of stale but finite fields, are not used).
+    // live slot (compacted fields; a's bound against itself is not used).
+    const std::size_t n_lf = w.n_live_fields;
     w.packed_bound.resize(n);
-    if (n <= options_.grain_size) {
-      curvature_bounds(w.fields.data() + a, n, w.fields.data(), n, n, w.packed_bound.data());
+    if (n_lf <= options_.grain_size) {
+      curvature_bounds(w.fields.data() + a, n, w.live_fields.data(), n, n_lf, w.packed_bound.data());
     } else {
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, options_.grain_size), [&](const tbb::blocked_range<std::size_t>& r) {
-        curvature_bounds(w.fields.data() + a, n, w.fields.data() + r.begin(), n, r.size(), w.packed_bound.data() + r.begin());
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n_lf, options_.grain_size), [&](const tbb::blocked_range<std::size_t>& r) {
+        curvature_bounds(w.fields.data() + a, n, w.live_fields.data() + r.begin(), n, r.size(), w.packed_bound.data() + r.begin());
       });
     }
     for (std::size_t k = 0; k < L; ++k) {
@@ -722,16 +897,22 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
       if (t == a) continue;
       const std::size_t id = w.at(a, t);
       const double m = w.margin(a, t);
-      const double bound = std::max({0.0, w.fresh[k] - m, w.packed_bound[t] - m});
+      const double bound = std::max({0.0, w.fresh[k] - m, w.packed_bound[w.position_of[t]] - m});
       w.lower[id] = bound;
       w.level[id] = 1;
-      w.set_key(a, t, bound);
+      w.full(t, a) = w.full(a, t) = bound;
+      w.block_changed(t, a, bound);
     }
+    w.rebuild_blocks(a);  // row a is new throughout
     summary.bound_evaluations += L - 1;
     for (const std::uint32_t t : w.live) {
       if (t == a) continue;
-      if (w.best[t] == a || w.best[t] == b) w.rescan(t);  // its partner changed or vanished
-      else w.changed(t, a);
+      if (w.best[t] == a || w.best[t] == b) {
+        w.rescan(t);  // its partner changed or vanished
+      } else {  // its least partner's key is as it was (row_key[t]): only (t, a) can overtake it
+        const double k = w.full(t, a);
+        if (k < w.row_key[t] || (k == w.row_key[t] && a < w.best[t])) w.best[t] = a, w.row_key[t] = k;
+      }
     }
     w.rescan(a);
   }

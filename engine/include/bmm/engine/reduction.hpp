@@ -22,10 +22,14 @@
 //
 //   Lazy evaluation (the result is that of the full greedy, which evaluates every pair): each live
 //   pair carries a key that is a lower bound on its cost until the exact cost is computed; each row
-//   of the n x n key table keeps its least partner, so the least pair in the order (key, lower slot,
-//   higher slot) is a scan of n rows; a bound in front is refined (to the next bound, then to the
-//   exact cost); an exact cost in front is no larger than any other key, hence than any other cost,
-//   and the tie order is the full greedy's: that pair is merged. Why the bounds hold: with G(S) the maximum entropy over densities on S^3 of scatter S
+//   of the n x n key table keeps its least partner (found from lower bounds on the least key of
+//   each block of 32 columns, refreshed only where a search looks), so the least pair in the order
+//   (key, lower slot, higher slot) is a scan of the n row minima (SIMD, most rejected by key
+//   alone; the tables shrink to the live slots, renumbered in order, whenever half have died);
+//   a bound in front is refined (to the next bound, then to the exact cost); an exact cost
+//   in front is no larger than any other key, hence than any other cost, and the tie order is the
+//   full greedy's: that pair is merged. Why the bounds hold: with G(S) the maximum entropy over
+//   densities on S^3 of scatter S
 //   (concave in S; a Bingham's entropy is G of its own scatter) and phi >= G(S_ij) (Gibbs' inequality,
 //   for any K), the cost is at least W [G(S_ij) - pi G(S_i) - (1 - pi) G(S_j)] (W = w_i + w_j,
 //   pi = w_i / W), a Jensen gap of the concave g(t) = G((1 - t) S_j + t S_i). Three lower bounds:
@@ -55,11 +59,12 @@
 //   bit for bit. Refinements are done in batches (the first up to 16 rows' least pairs before the
 //   first exact cost), level by level: the 4 x 4 eigenvalue problems of a level (Jacobi) 8 at a
 //   time in SIMD lanes (each lane's result depends on its own matrix only: the same bits as alone,
-//   which is what merge_cost computes), the concentration fits TBB-parallel; which pairs are
-//   refined depends on the keys alone, so the result and the counts do not depend on the thread
-//   count. Measured on the M+R step (28-component view measurement x 10-component prior,
-//   280 -> 10): 1.8k exact costs and ~9k Jensen-Shannon bounds instead of 78k exact costs; ~7 ms
-//   of CPU (bench/README.md, Engine stages).
+//   which is what merge_cost computes), the concentration fits TBB-parallel when a level has at
+//   least 8 (a fit is ~0.7 us; a level has ~3 on average, too few to pay for waking a second
+//   thread); which pairs are refined depends on the keys alone, so the result and the counts do
+//   not depend on the thread count. Measured on the M+R step (28-component view measurement x
+//   10-component prior, 280 -> 10): 1.8k exact costs and ~9k Jensen-Shannon bounds instead of 78k
+//   exact costs (bench/README.md, Engine stages, has the times).
 //   The merge costs telescope: their sum is sum_c W_c H(B_c) - sum_l w_l H(B_l) over the final
 //   components c and the input components l, which equals sum_l w_l KL(B_l || B_c(l)) when every B_c
 //   is the moment match of the inputs merged into it, and then bounds KL(input || output) by joint
