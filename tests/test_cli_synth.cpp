@@ -1,17 +1,21 @@
 // `bmm synth`, run as a separate process: the files appear, the io readers parse them back, they
 // agree with truth.json and the stdout summary, the same seed gives the same bytes, `bmm fuse`
-// consumes them, and every bad invocation exits 2 with one error line and writes nothing.
+// consumes them, --noise selects the documented law, every bad invocation exits 2 with one error line
+// and writes nothing, and a failure while installing the files leaves the old ones as they were.
 #include "cli_process.hpp"
 
 #include "bmm/io/sequence.hpp"
 #include "bmm/kernels/quaternion.hpp"
 #include "bmm/models/measurement_models.hpp"
+#include "bmm/models/synthetic.hpp"
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <map>
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -57,6 +61,20 @@ std::size_t entries(const fs::path& dir) {
   return n;
 }
 
+// Every file of a directory (names, hidden ones included) with its bytes.
+std::map<std::string, std::string> snapshot(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::directory_iterator(dir)) files[e.path().filename().string()] = slurp(e.path().string());
+  return files;
+}
+
+// Sets an environment variable for the processes spawned in its lifetime.
+struct ScopedEnv {
+  const char* name;
+  ScopedEnv(const char* n, const char* value) : name(n) { setenv(name, value, 1); }
+  ~ScopedEnv() { unsetenv(name); }
+};
+
 }  // namespace
 
 TEST_CASE("bmm synth valve/filter: sequence.csv and truth.json, read back by the io readers") {
@@ -78,6 +96,11 @@ TEST_CASE("bmm synth valve/filter: sequence.csv and truth.json, read back by the
     const Quaternion q = quaternion_of(truth["orientation"]);
     CHECK(q == quaternion_of(summary["truth"]));
     CHECK(truth["generator"]["error_quantile_deg"] == (object == "filter" ? 6.9 : 4.4));
+    // The default noise is the gaussian law: every view of scale 1.
+    CHECK(summary["noise"] == "gaussian");
+    CHECK(truth["generator"]["noise"] == "gaussian");
+    CHECK(truth["generator"]["sigma_deg"].get<double>() == bmm::tangent_noise_sigma(object == "filter" ? 6.9 : 4.4, 0.68));
+    for (const auto& m : truth["measurements"]) CHECK(m["noise_scale"] == 1.0);
     int flips = 0, late = 0;
     for (std::size_t t = 0; t < 20; ++t) {
       CHECK(seq.views[t] == t);
@@ -134,6 +157,60 @@ TEST_CASE("bmm synth bunny/mug: directions.csv, seq_XX.csv, truth.json") {
   REQUIRE_MESSAGE(wide.status == 0, wide.err);
   CHECK(fs::exists(dir.file("wide/seq_000.csv")));
   CHECK(fs::exists(dir.file("wide/seq_100.csv")));
+}
+
+TEST_CASE("bmm synth --noise: gaussian and heavy laws, the outlier flags, the 68% contract") {
+  TempDir dir;
+  const auto synth = [&](const std::string& name, std::vector<std::string> extra) {
+    std::vector<std::string> args = {"synth", "valve", "--seed", "5", "--out-dir", dir.file(name)};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const Run r = bmm::test::run_bmm(dir, args);
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    return nlohmann::json::parse(slurp(dir.file(name + "/truth.json")));
+  };
+  const auto gaussian = synth("gaussian", {}), explicit_gaussian = synth("explicit", {"--noise", "gaussian"});
+  const auto heavy = synth("heavy", {"--noise", "heavy"});
+  // The default is --noise gaussian, byte for byte.
+  CHECK(slurp(dir.file("gaussian/sequence.csv")) == slurp(dir.file("explicit/sequence.csv")));
+  CHECK(gaussian == explicit_gaussian);
+  // heavy: 0.15 of the views with sigma x 5, recorded per view; sigma from the scale-mixture calibration.
+  CHECK(heavy["generator"]["noise"] == "heavy");
+  CHECK(heavy["generator"]["outlier_fraction"] == 0.15);
+  CHECK(heavy["generator"]["outlier_scale"] == 5.0);
+  CHECK(heavy["generator"]["sigma_deg"].get<double>() == bmm::heavy_noise_sigma(4.4, 0.68, 0.15, 5));
+  for (const auto& m : heavy["measurements"]) CHECK((m["noise_scale"] == 1.0 || m["noise_scale"] == 5.0));
+  // gaussian: sigma = 4.4 / chi3^-1(0.68), every view of scale 1, no outlier fields.
+  CHECK(gaussian["generator"]["noise"] == "gaussian");
+  CHECK(gaussian["generator"]["sigma_deg"].get<double>() == doctest::Approx(4.4 / bmm::maxwell_quantile(0.68)).epsilon(1e-15));
+  CHECK_FALSE(gaussian["generator"].contains("outlier_fraction"));
+  // One seed: the same truth and noise axes; each heavy error is the gaussian one times c_t sigma_h / sigma_g.
+  CHECK(heavy["orientation"] == gaussian["orientation"]);
+  const double ratio = heavy["generator"]["sigma_deg"].get<double>() / gaussian["generator"]["sigma_deg"].get<double>();
+  for (std::size_t t = 0; t < 20; ++t) {
+    const auto &h = heavy["measurements"][t], &g = gaussian["measurements"][t];
+    CHECK(g["noise_scale"] == 1.0);
+    CHECK(h["error_deg"].get<double>() ==
+          doctest::Approx(g["error_deg"].get<double>() * h["noise_scale"].get<double>() * ratio).epsilon(1e-9));
+  }
+  // Custom outlier parameters are used and recorded.
+  const auto custom = synth("custom", {"--noise", "heavy", "--outlier-fraction", "0.5", "--outlier-scale", "3"});
+  CHECK(custom["generator"]["outlier_fraction"] == 0.5);
+  CHECK(custom["generator"]["outlier_scale"] == 3.0);
+  CHECK(custom["generator"]["sigma_deg"].get<double>() == bmm::heavy_noise_sigma(4.4, 0.68, 0.5, 3));
+  for (const auto& m : custom["measurements"]) CHECK((m["noise_scale"] == 1.0 || m["noise_scale"] == 3.0));
+
+  // The contract through the tool: 5,000 heavy views, fraction below 4.4 deg within 4 binomial sd
+  // (sd sqrt(.68 .32 / 5000) = 0.0066) of 0.68, outlier views within 4 sd (0.0050) of 0.15.
+  const auto many = synth("many", {"--noise", "heavy", "--views", "5000"});
+  double below = 0, outliers = 0;
+  for (const auto& m : many["measurements"]) {
+    below += m["error_deg"].get<double>() <= 4.4;
+    outliers += m["noise_scale"] == 5.0;
+  }
+  below /= 5000, outliers /= 5000;
+  MESSAGE("heavy valve, 5000 views: " << below << " below 4.4 deg, " << outliers << " outlier views");
+  CHECK(std::abs(below - 0.68) <= 4 * std::sqrt(0.68 * 0.32 / 5000));
+  CHECK(std::abs(outliers - 0.15) <= 4 * std::sqrt(0.15 * 0.85 / 5000));
 }
 
 TEST_CASE("bmm synth: the same seed gives the same bytes, another seed other data") {
@@ -207,6 +284,16 @@ TEST_CASE("bmm synth: bad invocations exit 2 with one line and write nothing") {
   check_fails({"synth", "filter", "--out-dir", out, "--views", "10"}, "--views 10: the filter needs at least 11 views");
   check_fails({"synth", "mug", "--out-dir", out, "--sequences", "0"}, "--sequences: must be >= 1");
   check_fails({"synth", "mug", "--out-dir", out, "--bogus"}, "--bogus");
+  check_fails({"synth", "valve", "--out-dir", out, "--noise", "cauchy"}, "--noise: 'cauchy' is not one of gaussian, heavy");
+  check_fails({"synth", "valve", "--out-dir", out, "--noise", "gaussian", "--outlier-scale", "3"},
+              "--outlier-scale applies to --noise heavy only");
+  check_fails({"synth", "valve", "--out-dir", out, "--outlier-fraction", "0.2"}, "--outlier-fraction applies to --noise heavy only");
+  check_fails({"synth", "valve", "--out-dir", out, "--noise", "heavy", "--outlier-fraction", "1"},
+              "--outlier-fraction: 1 must be in [0, 1)");
+  check_fails({"synth", "valve", "--out-dir", out, "--noise", "heavy", "--outlier-fraction", "x"}, "--outlier-fraction");
+  check_fails({"synth", "filter", "--out-dir", out, "--noise", "heavy", "--outlier-scale", "0.5"},
+              "--outlier-scale: 0.5 must be in [1, 20]");
+  check_fails({"synth", "mug", "--out-dir", out, "--noise", "heavy"}, "--noise applies to valve, control and filter only");
   // A nested directory that cannot be made: its parent is a file. Nothing is created.
   const std::string file = dir.write("plain", "x");
   const Run nested = bmm::test::run_bmm(dir, {"synth", "valve", "--out-dir", file + "/sub"});
@@ -227,4 +314,50 @@ TEST_CASE("bmm synth: bad invocations exit 2 with one line and write nothing") {
   const Run blocked = bmm::test::run_bmm(dir, {"synth", "bunny", "--out-dir", dir.file("blocked/x")});
   CHECK(blocked.status == 2);
   CHECK(entries(dir.path / "blocked" / "x") == 1);
+}
+
+TEST_CASE("bmm synth: all files or none when an install rename fails midway") {
+  TempDir dir;
+  // Old data (seed 1) in place; a run with seed 2 fails on its second install (truth.json) after the
+  // first (sequence.csv) was installed: the roll-back restores the old bytes, nothing else is left.
+  const std::string filter = dir.file("filter");
+  REQUIRE(bmm::test::run_bmm(dir, {"synth", "filter", "--seed", "1", "--out-dir", filter}).status == 0);
+  const auto before = snapshot(filter);
+  REQUIRE(before.size() == 2);
+  {
+    ScopedEnv fail("BMM_SYNTH_TEST_FAIL_INSTALL", "2");
+    const Run r = bmm::test::run_bmm(dir, {"synth", "filter", "--seed", "2", "--out-dir", filter});
+    CHECK(r.status == 2);
+    CHECK(r.out.empty());
+    CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    CHECK_MESSAGE(r.err.find("truth.json: cannot write") != std::string::npos, r.err);
+  }
+  CHECK(snapshot(filter) == before);
+  // Without the fault the same run replaces both files.
+  REQUIRE(bmm::test::run_bmm(dir, {"synth", "filter", "--seed", "2", "--out-dir", filter}).status == 0);
+  CHECK(snapshot(filter) != before);
+  CHECK(entries(filter) == 2);
+
+  // More files than before: the new seq_02.csv (absent before) and the old ones are rolled back, a
+  // file that is not ours stays; failing at the last install (truth.json, the fifth).
+  const std::string bunny = dir.file("bunny");
+  REQUIRE(bmm::test::run_bmm(dir, {"synth", "bunny", "--sequences", "2", "--views", "3", "--out-dir", bunny}).status == 0);
+  dir.write("bunny/notes.txt", "mine");
+  const auto bunny_before = snapshot(bunny);
+  REQUIRE(bunny_before.size() == 5);
+  {
+    ScopedEnv fail("BMM_SYNTH_TEST_FAIL_INSTALL", "5");
+    const Run r = bmm::test::run_bmm(dir, {"synth", "bunny", "--seed", "9", "--sequences", "3", "--views", "3", "--out-dir", bunny});
+    CHECK(r.status == 2);
+    CHECK_MESSAGE(r.err.find("truth.json: cannot write") != std::string::npos, r.err);
+  }
+  CHECK(snapshot(bunny) == bunny_before);
+
+  // A fresh directory and the first install failing: the directory is removed again.
+  {
+    ScopedEnv fail("BMM_SYNTH_TEST_FAIL_INSTALL", "1");
+    const Run r = bmm::test::run_bmm(dir, {"synth", "valve", "--out-dir", dir.file("fresh/sub")});
+    CHECK(r.status == 2);
+  }
+  CHECK_FALSE(fs::exists(dir.file("fresh")));
 }

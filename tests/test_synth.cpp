@@ -3,6 +3,8 @@
 // The generators are checked for the statistics they promise, each against an independent
 // computation with a stated Monte-Carlo error bar: the fraction of rotation errors below the stated
 // 68% angle (binomial, critical value 4 sigma), the mean error (the Maxwell mean 2 sigma sqrt(2/pi)),
+// for the heavy law also the tail fractions above 10 and 20 degrees and the outlier-view fraction
+// (binomial, 4 sigma, against the scale-mixture CDF integrated by quadrature),
 // the flip counts and positions, the classifier's mean output against the documented confusion
 // t(d) (4.5 sigma per component), and its argmax statistics against a Dirichlet simulated with
 // <random>'s gamma distribution (two-sample, 4 sigma).
@@ -25,6 +27,7 @@
 #include <random>
 #include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 using namespace bmm;
@@ -106,7 +109,7 @@ TEST_CASE("maxwell_quantile inverts the chi_3 CDF; tangent_noise_sigma scales it
   CHECK_THROWS_AS(tangent_noise_sigma(-1, 0.68), std::invalid_argument);
 }
 
-TEST_CASE("III-A noise: 68% of the rotation errors lie below 4.4 / 4.4 / 6.9 degrees") {
+TEST_CASE("III-A gaussian noise: 68% of the rotation errors lie below 4.4 / 4.4 / 6.9 degrees") {
   // N = 20,000 views: the fraction below theta_68 is binomial with sd sqrt(.68 .32 / N) = 0.0033;
   // accepted within 4 sd (0.0132). The mean error is the Maxwell mean 2 sigma sqrt(2/pi), the error
   // sd is sigma sqrt(3 - 8/pi) = 0.6734 sigma: accepted within 4 sd / sqrt(N).
@@ -116,6 +119,7 @@ TEST_CASE("III-A noise: 68% of the rotation errors lie below 4.4 / 4.4 / 6.9 deg
     RotationExperimentOptions o = paper_rotation_options(object);
     const double theta = object == RotationObject::filter ? 6.9 : 4.4;
     CHECK(o.error_quantile_deg == theta);
+    CHECK(o.noise == RotationNoise::gaussian);  // the paper's settings use the gaussian law
     o.views = N;
     o.seed = 11;
     const RotationExperiment e = generate_rotation_experiment(o);
@@ -139,6 +143,7 @@ TEST_CASE("III-A noise: 68% of the rotation errors lie below 4.4 / 4.4 / 6.9 deg
     for (double x : errors) mean += x / N;
     const double sigma = theta / maxwell_quantile(0.68);
     CHECK(e.sigma_deg == doctest::Approx(sigma));
+    for (double c : e.noise_scale) CHECK(c == 1);
     CHECK(std::abs(mean - 2 * sigma * std::sqrt(2 / kPi)) <= 4 * 0.6734 * sigma / std::sqrt(double(N)));
     // Isotropy: the mean of the noise rotation vector's direction is 0 (|mean unit axis| ~ 1/sqrt(N) per component).
     Eigen::Vector3d axis_mean = Eigen::Vector3d::Zero();
@@ -151,6 +156,118 @@ TEST_CASE("III-A noise: 68% of the rotation errors lie below 4.4 / 4.4 / 6.9 deg
   }
 }
 
+TEST_CASE("III-A heavy noise: 68% below 4.4 / 4.4 / 6.9 degrees, with the scale mixture's tail") {
+  // The law: per view, c = s with probability eps, else 1; |omega| / (c sigma) is chi_3. Expected
+  // fractions from the mixture CDF with the chi_3 CDF integrated by quadrature (not the library's
+  // closed form). N = 40,000 views; every fraction f is binomial, sd sqrt(f (1 - f) / N) (0.0023 at
+  // 0.68, 0.0016 at 0.12); accepted within 4 sd. The mean error of each kind of view is the Maxwell
+  // mean 2 c sigma sqrt(2/pi), sd 0.6734 c sigma: within 4 sd / sqrt(count).
+  constexpr std::size_t N = 40000;
+  const auto binomial_ok = [&](double observed, double expected) {
+    return std::abs(observed - expected) <= 4 * std::sqrt(expected * (1 - expected) / N);
+  };
+  for (const RotationObject object : {RotationObject::valve, RotationObject::control, RotationObject::filter}) {
+    CAPTURE(object_name(object));
+    RotationExperimentOptions o = paper_rotation_options(object);
+    o.noise = RotationNoise::heavy;
+    const double theta = object == RotationObject::filter ? 6.9 : 4.4, eps = o.outlier_fraction, s = o.outlier_scale;
+    CHECK(eps == 0.15);
+    CHECK(s == 5);
+    o.views = N;
+    o.seed = 13;
+    const RotationExperiment e = generate_rotation_experiment(o);
+    REQUIRE(e.measurements.size() == N);
+    const double sigma = e.sigma_deg;
+    const auto mixture_cdf = [&](double deg) {
+      return (1 - eps) * maxwell_cdf_by_quadrature(deg / sigma) + eps * maxwell_cdf_by_quadrature(deg / (s * sigma));
+    };
+    // sigma is calibrated: the mixture puts p = 0.68 below theta (and is below the gaussian sigma).
+    CHECK(mixture_cdf(theta) == doctest::Approx(0.68).epsilon(1e-10));
+    CHECK(sigma < tangent_noise_sigma(theta, 0.68));
+
+    std::size_t outliers = 0, below = 0, above10 = 0, above20 = 0, above3theta = 0;
+    double mean_inlier = 0, mean_outlier = 0;
+    for (std::size_t t = 0; t < N; ++t) {
+      // The error of z_t against q o s_t (the flip from the truth record; modulo the symmetry would be
+      // wrong here: an outlier view of the filter can be more than 45 degrees off).
+      const double error = angular_distance_deg(e.measurements[t], e.truth * about_z(e.flip_deg[t]));
+      CHECK(error == doctest::Approx(e.noise_deg[t]).epsilon(1e-9).scale(1));
+      REQUIRE((e.noise_scale[t] == 1 || e.noise_scale[t] == s));
+      const bool outlier = e.noise_scale[t] == s;
+      outliers += outlier;
+      (outlier ? mean_outlier : mean_inlier) += error;
+      below += error <= theta;
+      above10 += error > 10;
+      above20 += error > 20;
+      above3theta += error > 3 * theta;
+    }
+    const double n_out = static_cast<double>(outliers), n_in = static_cast<double>(N - outliers);
+    mean_outlier /= n_out;
+    mean_inlier /= n_in;
+    const double f_below = double(below) / N, f10 = double(above10) / N, f20 = double(above20) / N;
+    MESSAGE(object_name(object) << ": sigma " << sigma << " deg; below " << theta << ": " << f_below << " (0.68); above 10: " << f10
+                                << " (" << 1 - mixture_cdf(10) << "); above 20: " << f20 << " (" << 1 - mixture_cdf(20)
+                                << "); outlier views " << n_out / N << " (0.15)");
+    CHECK(binomial_ok(f_below, 0.68));
+    CHECK(binomial_ok(n_out / N, eps));
+    CHECK(binomial_ok(f10, 1 - mixture_cdf(10)));
+    CHECK(binomial_ok(f20, 1 - mixture_cdf(20)));
+    // The tail is real: beyond 3 theta the gaussian law has ~1e-5 of the views (chi_3 above 5.6),
+    // the heavy one about 10% (valve 9.5%, filter 9.7%).
+    const double gaussian_tail = 1 - maxwell_cdf_by_quadrature(3 * theta / tangent_noise_sigma(theta, 0.68));
+    CHECK(gaussian_tail < 1e-4);
+    CHECK(double(above3theta) / N > 1000 * gaussian_tail);
+    CHECK(binomial_ok(double(above3theta) / N, 1 - mixture_cdf(3 * theta)));
+    const double maxwell_mean = 2 * std::sqrt(2 / kPi);
+    CHECK(std::abs(mean_inlier - maxwell_mean * sigma) <= 4 * 0.6734 * sigma / std::sqrt(n_in));
+    CHECK(std::abs(mean_outlier - maxwell_mean * s * sigma) <= 4 * 0.6734 * s * sigma / std::sqrt(n_out));
+  }
+}
+
+TEST_CASE("III-A heavy noise: the gaussian draws rescaled per view; heavy_noise_sigma inverts the mixture CDF") {
+  // One seed: same truth, flips and noise axes; view t's noise angle is the gaussian one times
+  // c_t sigma_heavy / sigma_gaussian (all angles far below 180 deg, so no wrap-round).
+  RotationExperimentOptions gaussian = paper_rotation_options(RotationObject::filter);
+  gaussian.views = 200;
+  gaussian.seed = 4;
+  RotationExperimentOptions heavy = gaussian;
+  heavy.noise = RotationNoise::heavy;
+  const RotationExperiment h = generate_rotation_experiment(heavy), g = generate_rotation_experiment(gaussian);
+  CHECK(same_bits(h.truth, g.truth));
+  std::size_t outliers = 0;
+  for (std::size_t t = 0; t < 200; ++t) {
+    CHECK(h.flip_deg[t] == g.flip_deg[t]);
+    outliers += h.noise_scale[t] != 1;
+    CHECK(h.noise_deg[t] == doctest::Approx(g.noise_deg[t] * h.noise_scale[t] * h.sigma_deg / g.sigma_deg).epsilon(1e-9));
+    // Same axis: the noise rotations' vector parts are parallel.
+    const auto axis = [](const RotationExperiment& e, std::size_t i) {
+      Quaternion w = e.measurements[i] * (e.truth * about_z(e.flip_deg[i])).conjugate();
+      if (w.w < 0) w = -w;
+      return Eigen::Vector3d(w.x, w.y, w.z).normalized();
+    };
+    CHECK(axis(h, t).dot(axis(g, t)) == doctest::Approx(1).epsilon(1e-9));
+  }
+  CHECK(outliers > 0);
+
+  // The calibration, against the quadrature CDF; the limits eps = 0 and s = 1 are the gaussian sigma.
+  using Case = std::tuple<double, double, double>;  // angle, eps, s
+  for (const auto& [angle, eps, s] : std::initializer_list<Case>{{4.4, 0.15, 5.0}, {6.9, 0.15, 5.0}, {4.4, 0.5, 3.0}, {30.0, 0.9, 20.0}}) {
+    const double sigma = heavy_noise_sigma(angle, 0.68, eps, s);
+    CHECK((1 - eps) * maxwell_cdf_by_quadrature(angle / sigma) + eps * maxwell_cdf_by_quadrature(angle / (s * sigma)) ==
+          doctest::Approx(0.68).epsilon(1e-10));
+    CHECK(maxwell_cdf(angle / sigma) == doctest::Approx(maxwell_cdf_by_quadrature(angle / sigma)).epsilon(1e-12));
+  }
+  CHECK(heavy_noise_sigma(4.4, 0.68, 0.15, 5) == doctest::Approx(2.05142).epsilon(1e-5));  // bisected in Python
+  CHECK(heavy_noise_sigma(4.4, 0.68, 0, 5) == doctest::Approx(tangent_noise_sigma(4.4, 0.68)).epsilon(1e-14));
+  CHECK(heavy_noise_sigma(4.4, 0.68, 0.3, 1) == doctest::Approx(tangent_noise_sigma(4.4, 0.68)).epsilon(1e-14));
+  check_contains(invalid_argument_of([] { heavy_noise_sigma(4.4, 0.68, 1, 5); }), {"fraction = 1", "[0, 1)"});
+  check_contains(invalid_argument_of([] { heavy_noise_sigma(4.4, 0.68, 0.1, 0.5); }), {"scale = 0.5", ">= 1"});
+  check_contains(invalid_argument_of([] { heavy_noise_sigma(0, 0.68, 0.1, 5); }), {"angle = 0"});
+  check_contains(invalid_argument_of([] { heavy_noise_sigma(4.4, 1, 0.1, 5); }), {"p = 1"});
+  CHECK(maxwell_cdf(-1) == 0);
+  CHECK(maxwell_cdf(0) == 0);
+}
+
 TEST_CASE("III-A filter: 7 of 20 flipped by +-90 or 180 degrees about z, 6 of them in the last ten") {
   std::vector<int> early_position_count(10, 0);
   int angle_count[3] = {0, 0, 0};  // +90, -90, 180
@@ -158,6 +275,7 @@ TEST_CASE("III-A filter: 7 of 20 flipped by +-90 or 180 degrees about z, 6 of th
   for (std::uint64_t seed = 0; seed < kSeeds; ++seed) {
     RotationExperimentOptions o = paper_rotation_options(RotationObject::filter);
     o.seed = seed;
+    o.noise = seed % 2 ? RotationNoise::heavy : RotationNoise::gaussian;  // the flips do not depend on the law
     const RotationExperiment e = generate_rotation_experiment(o);
     REQUIRE(e.measurements.size() == 20);
     int flips = 0, late = 0;
@@ -175,7 +293,10 @@ TEST_CASE("III-A filter: 7 of 20 flipped by +-90 or 180 degrees about z, 6 of th
       // z = w o q o s: the flip is about the OBJECT's z axis, and the rest is the noise.
       CHECK(angular_distance_deg(e.measurements[t], e.truth * about_z(f)) ==
             doctest::Approx(e.noise_deg[t]).epsilon(1e-9).scale(1));
-      CHECK(angular_distance_deg(e.measurements[t], e.truth) > 60);  // 90 minus far more than the noise
+      // At least |flip| - noise off (triangle inequality on SO(3)); > 60 for the views of scale 1, whose
+      // noise (sigma 3.2 deg) stays far below 30 deg.
+      CHECK(angular_distance_deg(e.measurements[t], e.truth) >= std::abs(f) - e.noise_deg[t] - 1e-9);
+      if (e.noise_scale[t] == 1) CHECK(angular_distance_deg(e.measurements[t], e.truth) > 60);
     }
     CHECK(flips == 7);
     CHECK(late == 6);
@@ -224,6 +345,11 @@ TEST_CASE("III-A generator: deterministic in the seed, options validated by name
   check_contains(error([](auto& x) { x.late_flips = 8; }), {"late_flips = 8", "flips = 7"});
   check_contains(error([](auto& x) { x.views = 9; }), {"late_views = 10", "views = 9"});
   check_contains(error([](auto& x) { x.views = 10; }), {"flips - late_flips = 1"});
+  check_contains(error([](auto& x) { x.outlier_fraction = 1; }), {"outlier_fraction = 1", "[0, 1)"});
+  check_contains(error([](auto& x) { x.outlier_fraction = NAN; }), {"outlier_fraction"});
+  check_contains(error([](auto& x) { x.outlier_scale = 0.5; }), {"outlier_scale = 0.5", "[1, 20]"});
+  check_contains(error([](auto& x) { x.outlier_scale = 21; }), {"outlier_scale = 21"});
+  check_contains(error([](auto& x) { x.noise = static_cast<RotationNoise>(7); }), {"noise = 7", "gaussian or heavy"});
 }
 
 TEST_CASE("III-B training directions: 28 on the half-sphere, neighbours 26-32 degrees apart") {

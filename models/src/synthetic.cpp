@@ -19,7 +19,7 @@ constexpr double kPi = std::numbers::pi;
 constexpr double kDegree = kPi / 180;
 
 // Stream numbers of the seed (documented in the header).
-constexpr std::uint64_t kTruthStream = 0, kNoiseStream = 1, kFlipStream = 2, kViewStreamBase = 1000;
+constexpr std::uint64_t kTruthStream = 0, kNoiseStream = 1, kFlipStream = 2, kOutlierStream = 3, kViewStreamBase = 1000;
 
 // Uniform on SO(3): a standard normal 4-vector, normalized (isotropic on S^3), sign fixed to w >= 0.
 Quaternion uniform_rotation(RandomStream& rng) {
@@ -93,15 +93,40 @@ std::string check_axis(const Eigen::Vector3d& axis, const char* name) {
 
 }  // namespace
 
+double maxwell_cdf(double x) {
+  if (!(x > 0)) return 0;
+  return std::erf(x / std::numbers::sqrt2) - std::sqrt(2 / kPi) * x * std::exp(-x * x / 2);
+}
+
 double maxwell_quantile(double p) {
   if (!(p > 0 && p < 1)) throw std::invalid_argument("maxwell_quantile: p = " + format_number(p) + " must be in (0, 1)");
   // The chi_3 CDF is increasing; bisect on [0, 40] (F(40) = 1 to double precision) to the last bit.
-  const auto cdf = [](double x) { return std::erf(x / std::numbers::sqrt2) - std::sqrt(2 / kPi) * x * std::exp(-x * x / 2); };
   double lo = 0, hi = 40;
   for (int i = 0; i < 200 && hi - lo > 0; ++i) {
     const double mid = 0.5 * (lo + hi);
     if (mid == lo || mid == hi) break;
-    (cdf(mid) < p ? lo : hi) = mid;
+    (maxwell_cdf(mid) < p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+double heavy_noise_sigma(double angle, double p, double fraction, double scale) {
+  const std::string who = "heavy_noise_sigma: ";
+  if (!(std::isfinite(angle) && angle > 0)) throw std::invalid_argument(who + "angle = " + format_number(angle) + " must be finite and > 0");
+  if (!(p > 0 && p < 1)) throw std::invalid_argument(who + "p = " + format_number(p) + " must be in (0, 1)");
+  if (!(fraction >= 0 && fraction < 1))
+    throw std::invalid_argument(who + "fraction = " + format_number(fraction) + " must be in [0, 1)");
+  if (!(std::isfinite(scale) && scale >= 1)) throw std::invalid_argument(who + "scale = " + format_number(scale) + " must be finite and >= 1");
+  // G(sigma) = P(|omega| <= angle) decreases in sigma. Bracket: sigma_hi = angle / chi3^-1(p) gives
+  // G <= p (the outlier term's M(angle / (s sigma)) <= M(angle / sigma) = p); sigma_lo = sigma_hi / s
+  // gives G >= p (M(angle / sigma_lo) >= M(angle / (s sigma_lo)) = p).
+  const double hi0 = angle / maxwell_quantile(p);
+  double lo = hi0 / scale, hi = hi0;
+  const auto G = [&](double sigma) { return (1 - fraction) * maxwell_cdf(angle / sigma) + fraction * maxwell_cdf(angle / (scale * sigma)); };
+  for (int i = 0; i < 200 && hi - lo > 0; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    if (mid == lo || mid == hi) break;
+    (G(mid) > p ? lo : hi) = mid;
   }
   return 0.5 * (lo + hi);
 }
@@ -133,6 +158,12 @@ std::string RotationExperimentOptions::validate() const {
     return who + "error_quantile_deg = " + format_number(error_quantile_deg) + " must be in (0, 90] degrees";
   if (!(quantile_probability > 0 && quantile_probability < 1))
     return who + "quantile_probability = " + format_number(quantile_probability) + " must be in (0, 1)";
+  if (noise != RotationNoise::gaussian && noise != RotationNoise::heavy)
+    return who + "noise = " + std::to_string(static_cast<int>(noise)) + " is not a RotationNoise (expected gaussian or heavy)";
+  if (!(outlier_fraction >= 0 && outlier_fraction < 1))
+    return who + "outlier_fraction = " + format_number(outlier_fraction) + " must be in [0, 1)";
+  if (!(outlier_scale >= 1 && outlier_scale <= 20))
+    return who + "outlier_scale = " + format_number(outlier_scale) + " must be in [1, 20]";
   if (symmetry_folds < 1) return who + "symmetry_folds = " + std::to_string(symmetry_folds) + " must be >= 1";
   if (std::string e = check_axis(symmetry_axis, "symmetry_axis"); !e.empty()) return who + e;
   if (flips > 0 && symmetry_folds < 2)
@@ -165,7 +196,10 @@ RotationExperiment generate_rotation_experiment(const RotationExperimentOptions&
   if (const std::string e = options.validate(); !e.empty()) throw std::invalid_argument(e);
   const std::size_t n = options.views;
   RotationExperiment out;
-  out.sigma_deg = tangent_noise_sigma(options.error_quantile_deg, options.quantile_probability);
+  const bool heavy = options.noise == RotationNoise::heavy;
+  out.sigma_deg = heavy ? heavy_noise_sigma(options.error_quantile_deg, options.quantile_probability, options.outlier_fraction,
+                                            options.outlier_scale)
+                        : tangent_noise_sigma(options.error_quantile_deg, options.quantile_probability);
   const double sigma = out.sigma_deg * kDegree;
   const Eigen::Vector3d axis = options.symmetry_axis.normalized();
 
@@ -195,12 +229,21 @@ RotationExperiment generate_rotation_experiment(const RotationExperimentOptions&
     }
   }
 
+  // c_t from its own stream, so that the normals (and so the noise axes) are those of the gaussian law.
+  out.noise_scale.assign(n, 1.0);
+  if (heavy) {
+    RandomStream rng(options.seed, streams + kOutlierStream);
+    for (std::size_t t = 0; t < n; ++t)
+      if (rng.uniform() < options.outlier_fraction) out.noise_scale[t] = options.outlier_scale;
+  }
+
   RandomStream noise_rng(options.seed, streams + kNoiseStream);
   out.measurements.resize(n);
   out.noise_deg.resize(n);
   for (std::size_t t = 0; t < n; ++t) {
     Eigen::Vector3d omega;
-    for (int i = 0; i < 3; ++i) omega[i] = sigma * noise_rng.normal();
+    const double scale = out.noise_scale[t] * sigma;
+    for (int i = 0; i < 3; ++i) omega[i] = scale * noise_rng.normal();
     const Quaternion w = rotation_from_vector(omega);
     out.noise_deg[t] = angular_distance_deg(w, Quaternion{});
     Quaternion z = w * out.truth;

@@ -4,10 +4,17 @@
 //   valve|control|filter   DIR/sequence.csv (view,w,x,y,z), DIR/truth.json
 //   bunny|mug              DIR/directions.csv (x,y,z), DIR/seq_00.csv ... (view,cam_w,...,p_27), DIR/truth.json
 //
-// Everything is generated and formatted in memory first; then every file is written to a temporary
-// file in DIR and, once all are written, each is renamed onto its name. A failure before the renames
-// (a bad flag, DIR not creatable, a target that is a directory, a failed write) leaves nothing behind:
-// no file, and DIR removed again if this run created it.
+// All files or none. Everything is generated and formatted in memory first; then every file is
+// written to a temporary DIR/.NAME.tmp-PID. Once all are written they are installed one by one: an
+// existing DIR/NAME is first renamed to DIR/.NAME.old-PID, then the temporary onto DIR/NAME. If any
+// step fails (a bad flag, DIR not creatable, a target that is a directory, a failed write or rename)
+// the run is rolled back: the new files already installed are removed, the old ones renamed back, the
+// temporaries removed, and DIR removed again if this run created it. So on an error DIR holds what it
+// held before, byte for byte. Only if a roll-back rename itself fails (the file system refusing twice)
+// does the error message add which file is left where (e.g. "old copy kept as DIR/.NAME.old-PID").
+// After success the .old copies are removed. Other files in DIR are never touched.
+// Test hook: BMM_SYNTH_TEST_FAIL_INSTALL=k makes the k-th install rename (1-based) fail as if the
+// system refused it, so that the roll-back can be tested (tests/test_cli_synth.cpp).
 #include "common.hpp"
 
 #include "bmm/io/sequence.hpp"
@@ -17,12 +24,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <system_error>
+#include <utility>
 #include <vector>
 
 namespace bmm::cli {
@@ -40,6 +49,8 @@ struct SynthArgs {
   std::string out_dir;
   std::string seed = "0";
   std::string views, sequences;  // empty: the paper's 20
+  std::string noise;                            // III-A noise law; empty: gaussian (paper_rotation_options)
+  std::string outlier_fraction, outlier_scale;  // empty: the library's defaults (0.15, 5)
 };
 
 struct OutputFile {
@@ -68,6 +79,11 @@ std::vector<OutputFile> rotation_files(RotationObject object, const RotationExpe
   g["error_quantile_deg"] = o.error_quantile_deg;
   g["quantile_probability"] = o.quantile_probability;
   g["sigma_deg"] = e.sigma_deg;
+  g["noise"] = o.noise == RotationNoise::heavy ? "heavy" : "gaussian";
+  if (o.noise == RotationNoise::heavy) {
+    g["outlier_fraction"] = o.outlier_fraction;
+    g["outlier_scale"] = o.outlier_scale;
+  }
   g["symmetry_axis"] = vector_json(o.symmetry_axis.normalized());
   g["symmetry_folds"] = o.symmetry_folds;
   g["flips"] = o.flips;
@@ -80,6 +96,7 @@ std::vector<OutputFile> rotation_files(RotationObject object, const RotationExpe
     m["view"] = t;
     m["error_deg"] = angular_distance_deg(e.measurements[t], e.truth);
     m["noise_deg"] = e.noise_deg[t];
+    m["noise_scale"] = e.noise_scale[t];
     m["flip_deg"] = e.flip_deg[t];
     measurements.push_back(std::move(m));
   }
@@ -139,7 +156,14 @@ std::vector<OutputFile> view_files(ViewObject object, const ViewExperimentOption
   return files;
 }
 
-// All files, or none: temporaries first, renamed once all are written (see the file comment).
+// The k of BMM_SYNTH_TEST_FAIL_INSTALL (0: none); see the file comment.
+std::size_t injected_install_failure() {
+  const char* v = std::getenv("BMM_SYNTH_TEST_FAIL_INSTALL");
+  return v ? static_cast<std::size_t>(std::strtoull(v, nullptr, 10)) : 0;
+}
+
+// All files, or none (see the file comment): temporaries first, then installed with the old files
+// kept aside until every new one is in place; any failure rolls back to the old state.
 void write_all(const fs::path& dir, const std::vector<OutputFile>& files) {
   std::error_code ec;
   // The first missing ancestor, the directory to remove again on failure.
@@ -152,38 +176,71 @@ void write_all(const fs::path& dir, const std::vector<OutputFile>& files) {
   } else if (!fs::is_directory(dir, ec)) {
     throw std::invalid_argument("--out-dir: " + dir.string() + " exists and is not a directory");
   }
-  std::vector<fs::path> temporaries;
-  const auto clean_up = [&] {
-    std::error_code ignored;
-    for (const auto& t : temporaries) fs::remove(t, ignored);
-    if (!created.empty()) fs::remove_all(created, ignored);
+  const std::string pid = std::to_string(::getpid());
+  struct Slot {
+    fs::path target, temporary, backup;
+    bool written = false, backed_up = false, installed = false;
+  };
+  std::vector<Slot> slots;
+  for (const auto& f : files)
+    slots.push_back({dir / f.name, dir / ("." + f.name + ".tmp-" + pid), dir / ("." + f.name + ".old-" + pid)});
+
+  // Undo in reverse order; returns what could not be undone (empty if all was).
+  const auto roll_back = [&]() -> std::string {
+    std::string left;
+    std::error_code e;
+    for (auto it = slots.rbegin(); it != slots.rend(); ++it) {
+      if (it->installed) {
+        fs::remove(it->target, e);
+        if (e) left += "; could not remove the new " + it->target.string() + " (" + e.message() + ")";
+      }
+      if (it->backed_up) {
+        fs::rename(it->backup, it->target, e);
+        if (e) left += "; old copy of " + it->target.string() + " kept as " + it->backup.string() + " (" + e.message() + ")";
+      }
+      if (it->written && !it->installed) fs::remove(it->temporary, e);
+    }
+    if (!created.empty() && left.empty()) fs::remove_all(created, e);
+    return left;
   };
   try {
-    for (const auto& f : files) {
-      const fs::path target = dir / f.name;
-      if (fs::is_directory(target, ec)) throw std::runtime_error(target.string() + ": is a directory (cannot replace it)");
-    }
-    for (const auto& f : files) {
-      const fs::path target = dir / f.name;
-      const fs::path temporary = dir / ("." + f.name + ".tmp-" + std::to_string(::getpid()));
-      temporaries.push_back(temporary);
+    for (const auto& s : slots)
+      if (fs::is_directory(s.target, ec)) throw std::runtime_error(s.target.string() + ": is a directory (cannot replace it)");
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      slots[i].written = true;  // possibly partly: removed on failure either way
       try {
-        io::write_text_file(temporary, f.text);
+        io::write_text_file(slots[i].temporary, files[i].text);
       } catch (const io::Error& e) {
         // Name the file the user asked for, with the system's reason.
         const std::string what = e.what();
         const auto reason = what.find(": cannot write");
-        throw std::runtime_error(target.string() + (reason == std::string::npos ? ": cannot write" : what.substr(reason)));
+        throw std::runtime_error(slots[i].target.string() + (reason == std::string::npos ? ": cannot write" : what.substr(reason)));
       }
     }
-    for (std::size_t i = 0; i < files.size(); ++i) {
-      fs::rename(temporaries[i], dir / files[i].name, ec);
-      if (ec) throw std::runtime_error((dir / files[i].name).string() + ": cannot write (" + ec.message() + ")");
+    const std::size_t fail_at = injected_install_failure();
+    for (std::size_t i = 0; i < slots.size(); ++i) {
+      Slot& s = slots[i];
+      if (fs::exists(fs::symlink_status(s.target, ec))) {
+        fs::rename(s.target, s.backup, ec);
+        if (ec) throw std::runtime_error(s.target.string() + ": cannot move the old file aside (" + ec.message() + ")");
+        s.backed_up = true;
+      }
+      if (i + 1 == fail_at) ec = std::make_error_code(std::errc::io_error);
+      else fs::rename(s.temporary, s.target, ec);
+      if (ec) throw std::runtime_error(s.target.string() + ": cannot write (" + ec.message() + ")");
+      s.installed = true;
     }
+  } catch (const std::exception& e) {
+    const std::string left = roll_back();
+    if (left.empty()) throw;
+    throw std::runtime_error(e.what() + left);
   } catch (...) {
-    clean_up();
+    roll_back();
     throw;
   }
+  // Committed: the old copies are no longer needed (a failure to remove one leaves a hidden file only).
+  for (const auto& s : slots)
+    if (s.backed_up) fs::remove(s.backup, ec);
 }
 
 std::size_t count_flag(const std::string& text, std::string_view flag, std::uint64_t max) {
@@ -213,6 +270,22 @@ void run_synth(const SynthArgs& args) {
       throw std::invalid_argument("--sequences applies to bunny and mug only (" + args.object + " is one sequence)");
     RotationExperimentOptions o = paper_rotation_options(*rotation_object);
     o.seed = seed;
+    if (args.noise == "gaussian" || args.noise.empty()) o.noise = RotationNoise::gaussian;
+    else if (args.noise == "heavy") o.noise = RotationNoise::heavy;
+    else throw std::invalid_argument("--noise: '" + args.noise + "' is not one of gaussian, heavy");
+    if (o.noise == RotationNoise::gaussian && !(args.outlier_fraction.empty() && args.outlier_scale.empty()))
+      throw std::invalid_argument(std::string(args.outlier_fraction.empty() ? "--outlier-scale" : "--outlier-fraction") +
+                                  " applies to --noise heavy only");
+    if (!args.outlier_fraction.empty()) {
+      o.outlier_fraction = parse_numbers(args.outlier_fraction, 1, "--outlier-fraction")[0];
+      if (!(o.outlier_fraction >= 0 && o.outlier_fraction < 1))
+        throw std::invalid_argument("--outlier-fraction: " + args.outlier_fraction + " must be in [0, 1)");
+    }
+    if (!args.outlier_scale.empty()) {
+      o.outlier_scale = parse_numbers(args.outlier_scale, 1, "--outlier-scale")[0];
+      if (!(o.outlier_scale >= 1 && o.outlier_scale <= 20))
+        throw std::invalid_argument("--outlier-scale: " + args.outlier_scale + " must be in [1, 20]");
+    }
     if (!args.views.empty()) o.views = count_flag(args.views, "--views", kMaxViews);
     // The late window only places the filter's flips; without flips it just has to fit.
     if (o.flips == 0) o.late_views = std::min(o.late_views, o.views);
@@ -226,8 +299,14 @@ void run_synth(const SynthArgs& args) {
     const RotationExperiment e = generate_rotation_experiment(o);
     files = rotation_files(*rotation_object, o, e);
     summary["truth"] = quaternion_json(e.truth);
+    summary["noise"] = o.noise == RotationNoise::heavy ? "heavy" : "gaussian";
     summary["sigma_deg"] = e.sigma_deg;
   } else if (args.object == "bunny" || args.object == "mug") {
+    for (const auto& [value, flag] : {std::pair{&args.noise, "--noise"}, std::pair{&args.outlier_fraction, "--outlier-fraction"},
+                                      std::pair{&args.outlier_scale, "--outlier-scale"}})
+      if (!value->empty())
+        throw std::invalid_argument(std::string(flag) + " applies to valve, control and filter only (" + args.object +
+                                    " has view-classification outputs, not rotation noise)");
     const ViewObject object = args.object == "bunny" ? ViewObject::bunny : ViewObject::mug;
     ViewExperimentOptions o = paper_view_options(object);
     o.seed = seed;
@@ -260,7 +339,7 @@ void add_synth_command(CLI::App& app, Commands& commands) {
       ->type_name("OBJECT");
   cmd->add_option("--out-dir", args->out_dir, "(required) directory for the files (created if missing)")
       ->type_name("DIR");
-  cmd->add_option("--seed", args->seed, "64-bit seed (default 0); the files depend only on (OBJECT, S, counts)")
+  cmd->add_option("--seed", args->seed, "64-bit seed (default 0); the files depend only on (OBJECT, S, counts, noise)")
       ->type_name("S");
   cmd->add_option("--views", args->views,
                   "views per sequence (default 20, at most " + std::to_string(kMaxViews) +
@@ -269,9 +348,22 @@ void add_synth_command(CLI::App& app, Commands& commands) {
   cmd->add_option("--sequences", args->sequences,
                   "bunny/mug only: number of sequences (default 20, at most " + std::to_string(kMaxSequences) + ")")
       ->type_name("N");
+  cmd->add_option("--noise", args->noise,
+                  "valve/control/filter: the rotation-noise law, both calibrated so that 68% of the errors lie below "
+                  "4.4 deg (valve, control) or 6.9 deg (filter): gaussian (default: isotropic Gaussian tangent "
+                  "noise, no tail; the paper's data look like it, see bmm/models/synthetic.hpp), heavy (a pose "
+                  "estimator with occlusions: a fraction E = 0.15 of the views has sigma x FACTOR = 5, 6-29 deg off at 4.4 deg)")
+      ->type_name("LAW");
+  cmd->add_option("--outlier-fraction", args->outlier_fraction,
+                  "--noise heavy: E, the probability that a view is an outlier view, in [0, 1) (default 0.15)")
+      ->type_name("E");
+  cmd->add_option("--outlier-scale", args->outlier_scale,
+                  "--noise heavy: FACTOR, the outlier views' sigma over the others', in [1, 20] (default 5)")
+      ->type_name("FACTOR");
   cmd->footer("Files (docs/formats.md): valve/control/filter: sequence.csv, truth.json; bunny/mug: directions.csv, "
-              "seq_00.csv ..., truth.json. All are written to temporaries and renamed at the end: on an error "
-              "nothing is written. A JSON summary (files, truth) goes to stdout.");
+              "seq_00.csv ..., truth.json. All or none: the files are written to temporaries, then installed with "
+              "the old ones kept aside until all are in place; on an error DIR is left as it was. A JSON summary "
+              "(files, truth) goes to stdout.");
   commands.push_back({cmd, [args] { run_synth(*args); }});
 }
 

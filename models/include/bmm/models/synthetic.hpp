@@ -20,14 +20,38 @@
 // i.e. |omega| / sigma is chi with 3 degrees of freedom. The scale is calibrated so that a fraction
 // p = 0.68 of the errors lie below the stated angle theta_p:  sigma = theta_p / chi3^-1(p),
 // chi3^-1(0.68) = 1.8724002 (maxwell_quantile). The paper's 68% angles: valve and control 4.4
-// degrees (sigma = 2.350 deg), filter 6.9 degrees (sigma = 3.685 deg).
+// degrees (sigma = 2.350 deg), filter 6.9 degrees (sigma = 3.685 deg). That is RotationNoise::gaussian.
+//
+// RotationNoise::heavy: a real pose estimator is a few degrees off in most views and 10-30 degrees
+// off in some (bad segmentation, partial occlusion, a wrong feature match). A scale mixture of two
+// Gaussians models that: per view independently, with probability epsilon = outlier_fraction the view
+// is an outlier view, c_t = s = outlier_scale, otherwise c_t = 1, and omega ~ N(0, (c_t sigma)^2 I_3):
+//
+//   P(|omega| <= r) = (1 - epsilon) M(r / sigma) + epsilon M(r / (s sigma)),   M the chi_3 CDF above,
+//
+// with sigma calibrated to the same contract, P(|omega| <= theta_p) = p (heavy_noise_sigma, bisection).
+// Defaults epsilon = 0.15, s = 5: valve and control sigma = 2.051 deg (outlier views 10.26 deg, their
+// errors median 16 deg), filter 3.217 deg (16.08 deg); 68% of the errors below 4.4 / 4.4 / 6.9 deg as
+// for gaussian, but 12.2% above 10 deg and 4.3% above 20 deg for the valve (gaussian: 0.04% and 0),
+// mean error 5.2 deg (gaussian 3.75).
+// The default is gaussian (paper_rotation_options, `bmm synth`), because that is what the paper's data
+// look like as far as the paper tells: (1) the reported mean error "around four degrees" with 68%
+// below 4.4 / 4.4 / 6.9 deg: gaussian has means 3.75 / 3.75 / 5.9 deg, heavy 5.2 / 5.2 / 8.2; (2) the
+// paper's best fused error, avg. MAP 0.57 deg (Table II), is about half of what i.i.d. gaussian noise
+// at these quantiles gives (1.27 deg on our nine sequences), and heavy tails raise ours (1.61 deg); (3) heavy tails
+// do not produce the paper's Table I finding (broad kappa best): they reverse it, kappa -900 is then
+// best (docs/experiments/table1-pg.md). So the paper's errors are not heavier-tailed than gaussian in
+// any way the paper shows; heavy is there for robustness studies and data with occlusions.
 // For the filter (4-fold symmetry about its object z axis), 7 of the 20 measurements are flipped,
 // s_t = R_z(+90), R_z(-90) or R_z(180) (each equally likely), 6 of them among the last ten views: the
 // positions are drawn by the seed (a uniform subset of size `late_flips` of the last `late_views` views
 // and one of size flips - late_flips of the others), as is each flip's angle.
 // Streams of the seed: (k << 32) + 0 the truth, + 1 the noise (three normals per view, in view
-// order), + 2 the flips (positions, then the angles), k = object_stream (valve 0, control 1, filter 2
-// in paper_rotation_options, so that one seed gives three different objects).
+// order), + 2 the flips (positions, then the angles), + 3 the outlier views of the heavy law (one
+// uniform per view, c_t = s iff it is < epsilon; not drawn for gaussian), k = object_stream (valve 0,
+// control 1, filter 2 in paper_rotation_options, so that one seed gives three different objects).
+// So for one seed the two laws share the truth, the flips and the normals: view t's heavy noise is its
+// gaussian noise times c_t sigma_heavy / sigma_gaussian, same axis.
 //
 // III-B, view classification (bunny, mug). D = 28 training directions on the half-sphere z >= 0 of
 // the object frame (training_view_directions: rings at polar angles 0, 27, 54, 81 degrees with 1, 6,
@@ -86,10 +110,25 @@ double maxwell_quantile(double p);
 /// Same units as `angle` (> 0, finite); p in (0, 1).
 double tangent_noise_sigma(double angle, double p);
 
+/// P(chi_3 <= x) = erf(x / sqrt 2) - sqrt(2/pi) x exp(-x^2 / 2), x >= 0 (0 for x <= 0).
+double maxwell_cdf(double x);
+
+/// sigma of the heavy law: (1 - fraction) M(angle / sigma) + fraction M(angle / (scale sigma)) = p, M
+/// the chi_3 CDF (bisection to full precision; the left side decreases in sigma). angle > 0 finite,
+/// p in (0, 1), fraction in [0, 1), scale >= 1 finite (std::invalid_argument otherwise). fraction 0 or
+/// scale 1 give tangent_noise_sigma(angle, p). heavy_noise_sigma(4.4, 0.68, 0.15, 5) = 2.05142 degrees.
+double heavy_noise_sigma(double angle, double p, double fraction, double scale);
+
 // ---------------------------------------------------------------------------------------------------
 // III-A
 
 enum class RotationObject { valve, control, filter };
+
+/// The law of the tangent noise omega (formulas in the file comment).
+enum class RotationNoise {
+  gaussian,  ///< omega ~ N(0, sigma^2 I_3): errors chi_3 sigma, no tail (0.04% above 10 deg at 4.4)
+  heavy,     ///< scale mixture: a fraction outlier_fraction of views with sigma times outlier_scale
+};
 
 struct RotationExperimentOptions {
   /// Measurements z_0..z_{views-1}. The paper: 20.
@@ -99,6 +138,15 @@ struct RotationExperimentOptions {
   double error_quantile_deg = 4.4;
   /// p of theta_p, in (0, 1). The paper: 0.68.
   double quantile_probability = 0.68;
+  /// The noise law; either is calibrated to theta_p. gaussian, as the paper's data look (file comment).
+  RotationNoise noise = RotationNoise::gaussian;
+  /// heavy only: epsilon, the probability that a view is an outlier view, in [0, 1). 0.15: about 3
+  /// of 20 views.
+  double outlier_fraction = 0.15;
+  /// heavy only: s, the outlier views' sigma over the others', finite, in [1, 20]. 5: the outlier
+  /// views' errors have median 16 deg and 90% range 6-29 deg for theta_p = 4.4 deg. (An |omega| above
+  /// 180 deg wraps round, as with gaussian and a large theta_p: noise_deg is the angle of w_t.)
+  double outlier_scale = 5;
   /// n of the object's n-fold symmetry about symmetry_axis (>= 1); a flipped view is rotated by a
   /// uniformly chosen non-identity element, R_a(360 k / n), k = 1..n-1 (n = 4: +90, 180, -90).
   int symmetry_folds = 4;
@@ -121,8 +169,8 @@ struct RotationExperimentOptions {
 };
 
 /// The paper's settings for an object (seed 0): valve, control: 4.4 degrees, no flips; filter:
-/// 6.9 degrees, 4-fold about z, 7 flips, 6 of them in the last 10 views. 20 views each. object_stream
-/// valve 0, control 1, filter 2.
+/// 6.9 degrees, 4-fold about z, 7 flips, 6 of them in the last 10 views. 20 views each, noise
+/// gaussian. object_stream valve 0, control 1, filter 2.
 RotationExperimentOptions paper_rotation_options(RotationObject object);
 
 struct RotationExperiment {
@@ -130,7 +178,8 @@ struct RotationExperiment {
   std::vector<Quaternion> measurements;  ///< z_t = w_t o q o s_t, t = 0..views-1 (w >= 0)
   std::vector<double> noise_deg;         ///< the rotation angle of w_t, degrees (= |omega| for |omega| <= pi)
   std::vector<double> flip_deg;          ///< the angle of s_t about the axis, in (-180, 180]: 0 unless flipped
-  double sigma_deg = 0;                  ///< the noise scale sigma
+  std::vector<double> noise_scale;       ///< c_t: 1, or outlier_scale for an outlier view of the heavy law
+  double sigma_deg = 0;                  ///< the noise scale sigma (of the views with c_t = 1)
 };
 
 /// Validates (std::invalid_argument with validate()'s message) and generates.
