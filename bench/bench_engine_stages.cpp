@@ -275,6 +275,33 @@ BENCHMARK(BM_Resample)
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
 
+/// The same draws as copy counts per particle (Resampler::offspring_counts: what the SMC filter
+/// uses; systematic and stratified compute N(i) - N(i - 1) directly, no ancestor array).
+void BM_OffspringCounts(benchmark::State& state) {
+  const auto scheme = static_cast<bmm::ResamplingScheme>(state.range(0));
+  const auto threads = static_cast<std::size_t>(state.range(1));
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+  bmm::Resampler resampler({.scheme = scheme});
+  resampler.reserve(kParticles, kParticles);
+  std::vector<std::uint32_t> counts(kParticles);
+  std::uint64_t seed = 1;
+  for (auto _ : state) {
+    resampler.offspring_counts(log_weights(), seed++, 0, kParticles, counts);
+    benchmark::DoNotOptimize(counts.data());
+    benchmark::ClobberMemory();
+  }
+  std::size_t distinct = 0;
+  for (const std::uint32_t c : counts) distinct += c > 0;
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kParticles));
+  state.counters["distinct"] = static_cast<double>(distinct);
+  state.SetLabel(std::string(bmm::to_string(scheme)) + " counts threads=" + std::to_string(threads));
+}
+BENCHMARK(BM_OffspringCounts)
+    ->ArgNames({"scheme", "threads"})
+    ->ArgsProduct({{0, 2}, {1, 2}})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
+
 /// For scale: the textbook systematic resampler (std::exp, one running sum, a branchy merge walk),
 /// single-threaded, same input.
 void BM_ResampleSystematicTextbook(benchmark::State& state) {

@@ -12,6 +12,7 @@
 // the 100k samples (one classification pass of the consensus, one component of an E-step), and the
 // exact ML fit of a scatter matrix (a 16-sample candidate; a whole component).
 #include "bmm/engine/mixture_fit.hpp"
+#include "bmm/engine/resampling.hpp"
 #include "bmm/kernels/bingham_kernel.hpp"
 #include "bmm/models/fit.hpp"
 #include "bmm/models/sampling.hpp"
@@ -25,6 +26,8 @@
 #include <cstdint>
 #include <memory>
 #include <numbers>
+#include <random>
+#include <string>
 #include <vector>
 
 namespace {
@@ -90,6 +93,61 @@ void BM_Fit(benchmark::State& state) {
 BENCHMARK(BM_Fit)
     ->ArgNames({"fitter", "set", "threads"})
     ->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+/// The SMC filter's input: set 1 after weighting by log-weights ~ N(0, 1.5^2) and systematic
+/// resampling (~50% of the particles without offspring), given as the resampler leaves it (100k
+/// samples, copies adjacent: the fitter merges them) or as the filter passes it (the distinct
+/// ancestors weighted by their copy counts). Both are the same sample set, hence the same fit.
+struct Resampled {
+  bmm::QuaternionArray<double> copies, distinct;
+  std::vector<double> multiplicity;
+};
+const Resampled& resampled() {
+  static const Resampled r = [] {
+    const bmm::QuaternionArray<double>& s = set(1);
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> normal(0.0, 1.5);
+    std::vector<double> l(kSamples);
+    for (double& x : l) x = normal(rng);
+    std::vector<std::uint32_t> counts(kSamples);
+    bmm::Resampler().offspring_counts(l, 1, 0, kSamples, counts);
+    Resampled out;
+    for (std::size_t i = 0; i < kSamples; ++i) {
+      for (std::uint32_t c = 0; c < counts[i]; ++c) out.copies.push_back(s[i]);
+      if (counts[i] > 0) {
+        out.distinct.push_back(s[i]);
+        out.multiplicity.push_back(counts[i]);
+      }
+    }
+    return out;
+  }();
+  return r;
+}
+
+void BM_FitResampled(benchmark::State& state) {
+  const bool distinct = state.range(0) == 1;
+  const auto threads = static_cast<std::size_t>(state.range(1));
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+  const Resampled& r = resampled();
+  bmm::SampleConsensusFitter fitter;
+  fitter.reserve(kSamples, true);
+  bmm::BinghamMixture m;
+  std::uint64_t seed = 1;
+  for (auto _ : state) {
+    if (distinct) fitter.fit(r.distinct, r.multiplicity, seed++, m);
+    else fitter.fit(r.copies, {}, seed++, m);
+    benchmark::DoNotOptimize(m.weights().data());
+  }
+  state.counters["components"] = static_cast<double>(fitter.summary().components);
+  state.counters["distinct"] = static_cast<double>(fitter.summary().distinct_samples);
+  state.SetLabel(std::string(distinct ? "distinct ancestors + counts" : "resampled copies") + " threads=" +
+                 std::to_string(threads));
+}
+BENCHMARK(BM_FitResampled)
+    ->ArgNames({"distinct", "threads"})
+    ->ArgsProduct({{0, 1}, {1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -342,3 +342,52 @@ TEST_CASE("view-classification sequences (synthetic bunny): MAP error over the l
   CHECK(smc_sum / n < 1.5 * 4.74);
   CHECK(mr_sum / n < 1.5 * 4.74);
 }
+
+TEST_CASE("SMC on flipped sequences: no copies of one particle become the MAP (no late view off by > 20 deg)") {
+  // The synthetic filter sequences (bmm synth filter, seeds 1-3: 7 of 20 views flipped by +-90 or 180
+  // deg) with p_G, alpha (.99, .01), kappa -60 and -27, 100k particles. After a flipped view one
+  // particle drawn from the posterior's uniform component can sit near the flipped measurement and
+  // take 1-27% of the weight; resampled, it is ~1000+ copies of one particle. Fitted as a component
+  // (before the fix) it got K = (-1e5, -1e5, -1e5), the concentration clamp, and its peak density won
+  // the MAP: 12 of these 18 runs had a late view 62-169 deg off (measured). A component now needs
+  // min_inliers effective distinct samples, and the filter passes distinct ancestors with their copy
+  // counts. The true posterior stays within a few degrees (all 18 runs: <= 4.1 deg measured), so 20
+  // deg is a wide margin for Monte-Carlo noise and far below any flipped hypothesis (>= 90 deg).
+  oneapi::tbb::task_arena arena(1);
+  double worst = 0;
+  for (std::uint64_t sequence = 1; sequence <= 3; ++sequence) {
+    RotationExperimentOptions ro = paper_rotation_options(RotationObject::filter);
+    ro.seed = sequence;
+    const RotationExperiment data = generate_rotation_experiment(ro);
+    for (const double kappa : {-60.0, -27.0}) {
+      GaussianModelOptions go;
+      go.kappa = kappa;
+      go.alpha = {0.99, 0.01};
+      const GaussianMeasurementModel model(go);
+      for (std::uint64_t s = 0; s < 3; ++s) {
+        SmcOptions o;
+        o.seed = 1000 * sequence + 600 + s + (kappa == -27.0 ? 50 : 0);
+        o.arena = &arena;
+        SmcFilter filter(o);
+        MapEstimator map;
+        for (std::size_t t = 0; t < data.measurements.size(); ++t) {
+          filter.step(model.measurement_mixture(data.measurements[t]));
+          if (t < 10) continue;
+          MapEstimate e;
+          arena.execute([&] { e = map.estimate(filter.posterior(), 77 + t); });
+          const double error = angular_distance_deg(e.mode, data.truth);
+          CAPTURE(sequence);
+          CAPTURE(kappa);
+          CAPTURE(s);
+          CAPTURE(t);
+          CHECK(error < 20.0);
+          worst = std::max(worst, error);
+          // No posterior component at the concentration clamp.
+          for (std::size_t c = 0; c < filter.posterior().size(); ++c)
+            CHECK(filter.posterior().component(c).kappa().minCoeff() > 0.5 * FitOptions{}.min_kappa);
+        }
+      }
+    }
+  }
+  MESSAGE("18 SMC runs on the flipped filter sequences: worst late-view MAP error " << worst << " deg");
+}

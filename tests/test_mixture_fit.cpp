@@ -247,16 +247,22 @@ TEST_CASE("degenerate inputs give finite, meaningful fits") {
     }
   }
   SUBCASE("all samples identical") {
+    // 500 copies of one rotation are one distinct sample: a location but no shape (its scatter is
+    // singular, the ML concentrations infinite), so no Bingham component (min_inliers): the fit is
+    // the uniform distribution, not a component at the concentration clamp.
     QuaternionArray<double> s(500);
     for (std::size_t i = 0; i < 500; ++i) s.set(i, q);
     for (auto& fitter : both_fitters()) {
       CAPTURE(fitter->name());
       const BinghamMixture m = fitter->fit(s, 1);
       REQUIRE(finite(m));
-      REQUIRE(m.size() == 1);  // all weight on one Bingham, clamped at FitOptions::min_kappa
-      CHECK(angular_distance_deg(m.component(0).mode_quaternion(), q) < 1e-6);
-      CHECK(m.component(0).kappa()[2] == doctest::Approx(FitOptions{}.min_kappa));
+      REQUIRE(m.size() == 1);
+      CHECK(m.component(0).kappa().isZero(0.0));
+      CHECK(m.weight(0) == 1.0);
     }
+    SampleConsensusFitter consensus;
+    (void)consensus.fit(s, 1);
+    CHECK(consensus.summary().distinct_samples == 1);
   }
   SUBCASE("antipodal clusters q and -q are one rotation") {
     const Bingham b({-200, -150, -100}, basis_with_mode(q));

@@ -7,6 +7,10 @@
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <chrono>
 #include <stdexcept>
@@ -26,6 +30,10 @@ std::uint64_t derived_seed(std::uint64_t seed, std::size_t step, int stage) {
 }
 
 enum Stage { kPrior = 0, kResampling = 1, kFit = 2, kSampling = 3 };
+
+/// Particles per block of the compaction of the resampled set (fixed: the output order, hence
+/// the fit, never depends on the thread count).
+constexpr std::size_t kCompactionBlock = 4096;
 
 /// The host's arena if given, else a new one of `threads` threads owned by `owned`.
 oneapi::tbb::task_arena* choose_arena(oneapi::tbb::task_arena* host, int threads,
@@ -62,10 +70,13 @@ SmcFilter::SmcFilter(const SmcOptions& options) : options_(options), resampler_(
   arena_ = choose_arena(options_.arena, options_.threads, owned_arena_);
   fitter_ = make_mixture_fitter(options_.fit);
   const std::size_t m = options_.particles;
+  const std::size_t blocks = (m + kCompactionBlock - 1) / kCompactionBlock;
   particles_.resize(m);
-  resampled_.resize(m);
+  ancestors_.resize(m + blocks);  // + one scratch slot per block (the compaction's last write)
+  multiplicity_.resize(m + blocks);
   log_weights_.resize(m);
-  ancestors_.resize(m);
+  offspring_.resize(m);
+  block_offsets_.resize(blocks + 1);
   resampler_.reserve(m, m);
   posterior_ = BinghamMixture(Bingham::uniform());
   // Every buffer of the step path now (inside the arena, so per-thread scratch has a slot for each
@@ -75,7 +86,7 @@ SmcFilter::SmcFilter(const SmcOptions& options) : options_(options), resampler_(
   counts_.reserve(max_components);
   counts_.resize(1);
   arena_->execute([&] {
-    fitter_->reserve(m);  // its buffers now, not as page faults in the first step
+    fitter_->reserve(m, true);  // its buffers now, not as page faults in the first step
     bmm::sample(posterior_, derived_seed(options_.seed, 0, kPrior), particles_.mutable_view(), counts_, options_.sampling);
   });
   summary_.threads_requested = options_.threads;
@@ -98,16 +109,65 @@ const StepSummary& SmcFilter::step(const BinghamMixture& measurement) {
     s.weighting_seconds = since(t0);
 
     t0 = Clock::now();
-    const ResamplingSummary r = resampler_.resample(log_weights_, derived_seed(options_.seed, t, kResampling), 0, ancestors_);
+    const std::size_t m = offspring_.size();
+    const ResamplingSummary r =
+        resampler_.offspring_counts(log_weights_, derived_seed(options_.seed, t, kResampling), 0, m, offspring_);
     s.effective_sample_size = r.effective_sample_size;
-    oneapi::tbb::parallel_for(oneapi::tbb::blocked_range<std::size_t>(0, ancestors_.size(), 4096),
-                              [&](const oneapi::tbb::blocked_range<std::size_t>& r) {
-                                for (std::size_t j = r.begin(); j != r.end(); ++j) resampled_.set(j, particles_[ancestors_[j]]);
-                              });
+    // The resampled set as (distinct ancestor, copy count), in particle order: per fixed block the
+    // number of ancestors, their offsets in block order, then each block writes its own.
+    const std::size_t blocks = block_offsets_.size() - 1;
+    const auto for_blocks = [&](auto&& body) {
+      oneapi::tbb::parallel_for(oneapi::tbb::blocked_range<std::size_t>(0, blocks, 1),
+                                [&](const oneapi::tbb::blocked_range<std::size_t>& r) {
+                                  for (std::size_t b = r.begin(); b != r.end(); ++b)
+                                    body(b, b * kCompactionBlock, std::min(m, (b + 1) * kCompactionBlock));
+                                });
+    };
+    for_blocks([&](std::size_t b, std::size_t i0, std::size_t i1) {
+      std::size_t k = 0;
+      for (std::size_t i = i0; i < i1; ++i) k += offspring_[i] > 0;  // branch-free: vectorizes
+      block_offsets_[b + 1] = k;
+    });
+    block_offsets_[0] = 0;
+    for (std::size_t b = 0; b < blocks; ++b) block_offsets_[b + 1] += block_offsets_[b];
+    const std::size_t distinct = block_offsets_[blocks];
+    {
+      const MutableQuaternionSpan<double> out = ancestors_.mutable_view();
+      const QuaternionSpan<double> in = particles_.view();
+      for_blocks([&](std::size_t b, std::size_t i0, std::size_t i1) {
+        std::size_t k = block_offsets_[b];
+        std::size_t i = i0;
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+        // 8 particles at a time: the ancestors' lanes compress-stored (only they are written).
+        const std::uint32_t* c = offspring_.data();
+        for (; i + 8 <= i1; i += 8) {
+          const __m256i n = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(c + i));
+          const __mmask8 keep = _mm256_cmpneq_epu32_mask(n, _mm256_setzero_si256());
+          _mm512_mask_compressstoreu_pd(out.w.data() + k, keep, _mm512_loadu_pd(in.w.data() + i));
+          _mm512_mask_compressstoreu_pd(out.x.data() + k, keep, _mm512_loadu_pd(in.x.data() + i));
+          _mm512_mask_compressstoreu_pd(out.y.data() + k, keep, _mm512_loadu_pd(in.y.data() + i));
+          _mm512_mask_compressstoreu_pd(out.z.data() + k, keep, _mm512_loadu_pd(in.z.data() + i));
+          _mm512_mask_compressstoreu_pd(multiplicity_.data() + k, keep, _mm512_cvtepu32_pd(n));
+          k += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(keep)));
+        }
+#endif
+        // Branch-free: every particle is written to slot k, which advances past ancestors only;
+        // once the block's ancestors are all written, k would be the next block's first slot, so
+        // the writes go to this block's scratch slot m + b instead.
+        const std::size_t end = block_offsets_[b + 1], scratch = m + b;
+        for (; i < i1; ++i) {
+          const std::size_t d = k < end ? k : scratch;
+          out.w[d] = in.w[i], out.x[d] = in.x[i], out.y[d] = in.y[i], out.z[d] = in.z[i];
+          multiplicity_[d] = static_cast<double>(offspring_[i]);
+          k += offspring_[i] > 0;
+        }
+      });
+    }
     s.resampling_seconds = since(t0);
 
     t0 = Clock::now();
-    fitter_->fit(resampled_.view(), {}, derived_seed(options_.seed, t, kFit), posterior_);
+    fitter_->fit(ancestors_.view().subspan(0, distinct), std::span<const double>(multiplicity_.data(), distinct),
+                 derived_seed(options_.seed, t, kFit), posterior_);
     s.fit_seconds = since(t0);
 
     t0 = Clock::now();

@@ -40,6 +40,14 @@ constexpr double kExpCutoff = 50;
 constexpr double kCandidateFitTolerance = 1e-6;
 /// The fewest samples whose 4 x 4 scatter has full rank (finite ML concentrations).
 constexpr std::size_t kMinimalSubset = 4;
+/// Most weight of one scoring-subset entry, in draws (kMinimalSubset). Why a cap: a sample drawn
+/// many times (one resampled particle holding 20% of the weight) would otherwise outweigh the
+/// other inliers of any candidate near it — a refit collapses onto it (a needle) — or pull a
+/// candidate across to it from a real component 90 deg away (measured: A 70%, such a sample 20%, B
+/// 10%: without the cap A merged with it, or B did and was rejected with it; with 1 or 4, A and B
+/// found, the sample's 20% uniform, 3 of 3 seeds). Its full weight still counts where weights are
+/// estimated: in the classification of all samples.
+constexpr double kMaxScoringEntryWeight = static_cast<double>(kMinimalSubset);
 /// PCG streams of one consensus round: stream r * kStreamsPerRound draws the scoring subset,
 /// r * kStreamsPerRound + 1 + t is trial t (trials_per_round < kStreamsPerRound, validated).
 constexpr std::uint64_t kStreamsPerRound = std::uint64_t{1} << 16;
@@ -60,14 +68,19 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 
 struct Moments {
   double weight = 0;
+  double squares = 0;  // sum f^2
   std::array<double, 10> s{};
   std::size_t count = 0;  // samples with f > 0
 
   void add(const Moments& o) {
     weight += o.weight;
+    squares += o.squares;
     for (int k = 0; k < 10; ++k) s[k] += o.s[k];
     count += o.count;
   }
+  /// Kish's effective number of samples (sum f)^2 / sum f^2: the number of distinct samples when
+  /// the weights are their multiplicities and equal, fewer when a few samples carry most weight.
+  double effective_count() const { return squares > 0 ? weight * weight / squares : 0.0; }
   /// The scatter matrix sum f x x^T / sum f, scaled to unit trace (samples are unit only within
   /// kUnitNormTolerance), as fit_bingham(Matrix4d) expects.
   Eigen::Matrix4d scatter() const {
@@ -80,7 +93,7 @@ struct Moments {
 /// Adds f[i] * monomials(q[i]) for i < q.size() (SIMD; the tail through a zero-padded register).
 void accumulate_moments(QuaternionSpan<double> q, const double* f, Moments& m) {
   const std::size_t n = q.size();
-  std::array<Batch, 11> acc;
+  std::array<Batch, 12> acc;
   acc.fill(Batch(0.0));
   std::size_t count = 0;
   auto body = [&](const Batch& w, const Batch& x, const Batch& y, const Batch& z, const Batch& c) {
@@ -96,6 +109,7 @@ void accumulate_moments(QuaternionSpan<double> q, const double* f, Moments& m) {
     acc[8] = xsimd::fma(cy, z, acc[8]);
     acc[9] = xsimd::fma(c * z, z, acc[9]);
     acc[10] += c;
+    acc[11] = xsimd::fma(c, c, acc[11]);
   };
   std::size_t i = 0;
   for (; i + kWidth <= n; i += kWidth)
@@ -116,14 +130,16 @@ void accumulate_moments(QuaternionSpan<double> q, const double* f, Moments& m) {
   }
   for (std::size_t j = 0; j < n; ++j) count += f[j] > 0;
   alignas(64) double lanes[kWidth];
-  for (int k = 0; k < 11; ++k) {
+  for (int k = 0; k < 12; ++k) {
     acc[k].store_aligned(lanes);
     double sum = 0;
     for (std::size_t j = 0; j < kWidth; ++j) sum += lanes[j];  // fixed order: deterministic
     if (k < 10)
       m.s[k] += sum;
-    else
+    else if (k == 10)
       m.weight += sum;
+    else
+      m.squares += sum;
   }
   m.count += count;
 }
@@ -141,13 +157,14 @@ bool is_uniform(const Bingham& b) { return b.kappa().isZero(0.0); }
 
 struct InputInfo {
   double total_weight = 0;
-  std::size_t positive = 0;  // samples of positive weight
+  std::size_t positive = 0;    // samples of positive weight
+  std::size_t duplicates = 0;  // samples equal to the one before them (exact copies, adjacent)
 };
 
 /// Also fills `block_weights` (if given) with the weight sum of each kBlock block.
 /// Per-block tallies of validate_input.
 struct InputBlock {
-  std::size_t bad = 0, positive = 0;
+  std::size_t bad = 0, positive = 0, duplicates = 0;
   double weight = 0;
 };
 
@@ -171,12 +188,14 @@ InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<
   blocks.assign(nb, InputBlock{});
   tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
     const std::size_t begin = b * kBlock, end = std::min(n, begin + kBlock);
-    std::size_t bad = 0, positive = end - begin;
+    std::size_t bad = 0, positive = end - begin, duplicates = 0;
     double sum = static_cast<double>(end - begin);
     for (std::size_t i = begin; i < end; ++i) {  // branch-free: vectorizes
       const double n2 = q.w[i] * q.w[i] + q.x[i] * q.x[i] + q.y[i] * q.y[i] + q.z[i] * q.z[i];
       bad += !(n2 >= lo && n2 <= hi);
     }
+    for (std::size_t i = std::max<std::size_t>(begin, 1); i < end; ++i)
+      duplicates += (q.w[i] == q.w[i - 1]) & (q.x[i] == q.x[i - 1]) & (q.y[i] == q.y[i - 1]) & (q.z[i] == q.z[i - 1]);
     if (!weights.empty()) {
       positive = 0;
       sum = 0;
@@ -188,7 +207,7 @@ InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<
         sum += ok ? w : 0.0;
       }
     }
-    blocks[b] = {bad, positive, sum};
+    blocks[b] = {bad, positive, duplicates, sum};
   });
   InputInfo info;
   for (std::size_t b = 0; b < nb; ++b) {
@@ -208,6 +227,7 @@ InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<
       }
     }
     info.positive += blocks[b].positive;
+    info.duplicates += blocks[b].duplicates;
     info.total_weight += blocks[b].weight;
   }
   if (block_weights) {
@@ -458,22 +478,26 @@ std::size_t draw_cumulative(const std::vector<double>& cumulative, double t) {
 }
 
 /// Fills the scoring subset from `src`: all of it if it has at most m samples (with their
-/// weights), else m stratified draws u_j = (j + U_j) / m with probability proportional to weight
+/// weights, capped at kMaxScoringEntryWeight times their mean), else m stratified draws u_j = (j + U_j) / m with probability proportional to weight
 /// (weights then 1: the draw carries them). scoring_index holds each draw's position in src.
-/// Returns the subset size.
+/// Repeated draws of one sample (a heavy one: weight above src_weight / m) are merged into one
+/// entry, so that the subset's entries are distinct samples, of weight min(draws,
+/// kMaxScoringEntryWeight). Returns the subset size (entries).
 template <class Work>
 std::size_t draw_scoring_subset(Work& work, const Blocks& src, double src_weight, std::size_t m, RandomStream& rng) {
   const std::size_t n = src.total, nb = src.count.size();
-  const std::size_t size = std::min(n, m);
+  std::size_t size = std::min(n, m);
   if (work.scoring.size() < size) work.scoring.resize(size);
   work.scoring_weight.resize(size);
   work.scoring_index.resize(size);
   if (n <= m) {
+    // Weights capped alike: at kMaxScoringEntryWeight times the mean weight.
+    const double cap = kMaxScoringEntryWeight * src_weight / static_cast<double>(n);
     std::size_t j = 0;
     for (std::size_t b = 0; b < nb; ++b)
       for (std::size_t i = b * kBlock; i < b * kBlock + src.count[b]; ++i, ++j) {
         work.scoring_index[j] = i;
-        work.scoring_weight[j] = src.weight(i);
+        work.scoring_weight[j] = std::min(src.weight(i), cap);
       }
   } else {
     // One merge-like walk over the blocks (whole blocks skipped by their count or weight); the
@@ -508,6 +532,19 @@ std::size_t draw_scoring_subset(Work& work, const Blocks& src, double src_weight
         work.scoring_index[j] = i;
         work.scoring_weight[j] = 1.0;
       }
+      // The draws are ascending in i: repeats of a sample are adjacent.
+      std::size_t k = 0;
+      for (std::size_t j = 0; j < m; ++j) {
+        if (k > 0 && work.scoring_index[j] == work.scoring_index[k - 1]) {
+          work.scoring_weight[k - 1] = std::min(kMaxScoringEntryWeight, work.scoring_weight[k - 1] + 1.0);
+        } else {
+          work.scoring_index[k] = work.scoring_index[j];
+          work.scoring_weight[k++] = 1.0;
+        }
+      }
+      size = k;
+      work.scoring_index.resize(size);
+      work.scoring_weight.resize(size);
     }
   }
   auto out = work.scoring.mutable_view();
@@ -542,7 +579,9 @@ Bingham refine(Bingham b, const ScoringSet& S, double tau, int passes, const Fit
     if (scratch.mask == scratch.previous_mask) break;
     Moments in;
     accumulate_moments(S.q, scratch.factor.data(), in);
-    if (in.count < kMinimalSubset) break;
+    // Fewer than kMinimalSubset effective distinct inliers: the refit would be the shape of a heavy
+    // entry (a resampled particle's copies), not of the samples around it; stop.
+    if (in.effective_count() < static_cast<double>(kMinimalSubset)) break;
     try {
       b = fit_bingham(in.scatter(), fit);
     } catch (const std::exception&) {
@@ -583,22 +622,33 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
   FitOptions candidate_fit = o.fit;
   candidate_fit.tolerance = std::max(o.fit.tolerance, kCandidateFitTolerance);
   const std::size_t n_in = samples.size();
-  const bool weighted = !weights.empty();
+  bool weighted = !weights.empty();
 
   // The remaining samples in fixed blocks (see Blocks). Samples of weight 0 never matter: they are
-  // dropped up front (one copy, only when there are any), packed as a zero-free input would be.
+  // dropped up front, and exact copies that follow a sample directly (a resampled set: ancestors in
+  // ascending order) are one sample of their summed weight — one copy, only when there are any,
+  // packed as a zero-free, copy-free input would be.
   Blocks src;
   int current = 0;
-  if (info.positive < n_in) {
+  if (info.positive < n_in || info.duplicates > 0) {
     BlockBuffer& packed = work.sets[0];
     packed.reserve(blocks_of(info.positive), true);
     auto out = packed.q.mutable_view();
     std::size_t k = 0;
-    for (std::size_t i = 0; i < n_in; ++i)
-      if (weights[i] > 0) {
-        out.set(k, samples[i]);
-        packed.weight[k++] = weights[i];
+    for (std::size_t i = 0; i < n_in; ++i) {
+      const double w = weighted ? weights[i] : 1.0;
+      if (!(w > 0)) continue;
+      const Quaternion q = samples[i];
+      if (k > 0 && q.w == out.w[k - 1] && q.x == out.x[k - 1] && q.y == out.y[k - 1] && q.z == out.z[k - 1]) {
+        packed.weight[k - 1] += w;
+      } else {
+        out.set(k, q);
+        packed.weight[k++] = w;
       }
+    }
+    weighted = true;
+    packed.count.resize(blocks_of(k));  // merged copies: fewer blocks than reserved (no reallocation)
+    packed.block_weight.resize(blocks_of(k));
     for (std::size_t b = 0; b < packed.count.size(); ++b) {
       packed.count[b] = std::min(kBlock, k - b * kBlock);
       double sum = 0;
@@ -607,10 +657,12 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
     }
     src = packed.view(true, k);
     current = 1;
+    summary_.distinct_samples = k;
   } else {
     work.input_count.resize(blocks_of(n_in));
     for (std::size_t b = 0; b < work.input_count.size(); ++b) work.input_count[b] = std::min(kBlock, n_in - b * kBlock);
     src = Blocks{samples, weights, work.input_count, work.input_weight, n_in};
+    summary_.distinct_samples = n_in;
   }
   const std::size_t nb = src.count.size();
   double remaining_weight = info.total_weight;
@@ -622,6 +674,7 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
   work.ensure_slots();
   bool converged = true;
   const std::size_t min_samples = std::max(o.min_inliers, kMinimalSubset);
+  double unsupported_weight = 0;  // inliers of rejected, too thinly supported components
 
   for (int round = 0;; ++round) {
     if (static_cast<int>(components.size()) >= o.max_components) {
@@ -711,10 +764,12 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
         }
       }
       if (n_chosen < kMinimalSubset) return;  // too few distinct samples near the seed
+      // The candidate's shape from the positions of its distinct samples, each counted once (the
+      // seed was drawn by weight already; weighting again would let a heavy entry alone set it).
       Moments mo;
       for (std::size_t c = 0; c < n_chosen; ++c) {
         const std::size_t j = chosen[c];
-        const double f = work.scoring_weight[j], w = S.w[j], x = S.x[j], y = S.y[j], z = S.z[j];
+        const double f = 1.0, w = S.w[j], x = S.x[j], y = S.y[j], z = S.z[j];
         const double v[10] = {w * w, w * x, w * y, w * z, x * x, x * y, x * z, y * y, y * z, z * z};
         for (int q = 0; q < 10; ++q) mo.s[q] += f * v[q];
         mo.weight += f;
@@ -828,15 +883,25 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
       outlier_weight += r.outlier_weight;
     }
 
-    // Acceptance: enough inliers, enough weight, and denser than uniform (rho by the reference set).
-    if (inliers.count < o.min_inliers || inliers.weight < o.min_weight * info.total_weight) break;
+    // Acceptance: enough weight, and denser than uniform (rho by the reference set): else no
+    // component is left to find.
+    if (inliers.count == 0 || inliers.weight < o.min_weight * info.total_weight) break;
     bingham_log_density<double>(coef, work.reference.view(), work.reference_log_density);
     std::size_t inside = 0;
     for (double l : work.reference_log_density) inside += l > tau;
     const double rho = static_cast<double>(inside) / static_cast<double>(work.reference_log_density.size());
     if (inliers.weight < o.min_contrast * rho * remaining_weight) break;
-    components.push_back(fit_bingham(inliers.scatter(), o.fit));
-    component_weights.push_back(inliers.weight);
+    // Support: at least min_inliers effective distinct samples. A heavy sample with a few
+    // neighbours (one resampled particle copied ~1000 times) is real weight but no shape: its
+    // inliers go to the uniform leftovers, and the search goes on (other components may remain).
+    const bool supported = inliers.effective_count() >= static_cast<double>(o.min_inliers);
+    if (supported) {
+      components.push_back(fit_bingham(inliers.scatter(), o.fit));
+      component_weights.push_back(inliers.weight);
+    } else {
+      unsupported_weight += inliers.weight;
+      ++summary_.unsupported;
+    }
 
     // Remove the inliers: the next round works on the outliers.
     std::size_t outliers = 0;
@@ -844,13 +909,19 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
     src = dst.view(weighted, outliers);
     current = 1 - current;
     remaining_weight = outlier_weight;
+    if (summary_.unsupported >= static_cast<std::size_t>(o.max_components)) {
+      converged = false;  // as many rejections as components allowed: stop searching
+      break;
+    }
   }
 
   summary_.converged = converged;
   summary_.components = components.size();
-  // Leftovers: a uniform component of their weight share.
-  if (remaining_weight > 0 && src.total > 0) {
-    component_weights.push_back(remaining_weight);
+  summary_.unsupported_weight = unsupported_weight / info.total_weight;
+  // Leftovers and unsupported inliers: a uniform component of their weight share.
+  const double leftover = (src.total > 0 ? remaining_weight : 0.0) + unsupported_weight;
+  if (leftover > 0) {
+    component_weights.push_back(leftover);
     components.push_back(Bingham::uniform());
   }
   out.assign_unnormalized(component_weights, components);

@@ -258,6 +258,8 @@ void Resampler::reserve(std::size_t particles, std::size_t offspring) {
     positions_.reserve(offspring + 2);
     block_sums_.reserve(block_count(offspring, block) + 1);
   }
+  if (options_.scheme == ResamplingScheme::multinomial || options_.scheme == ResamplingScheme::residual)
+    ancestors_.reserve(offspring);
 }
 
 // Per block: max, flags, then w = exp(l - block max) and its prefix sums; then, in block order, the
@@ -517,6 +519,95 @@ ResamplingSummary Resampler::resample(std::span<const double> log_weights, std::
       ancestors_from_counts([=](std::size_t i) -> std::size_t { return copies[i]; }, n - 1, ancestors, block);
       break;
     }
+  }
+  return summary;
+}
+
+namespace {
+
+/// counts[i] = N(i) - N(i - 1) (N(-1) = 0) per particle block; N(i) = m from `last` on. Count::chunk,
+/// where present, gives kLanes values of N at once (with top = m: no clamping beyond N's own).
+template <class Count>
+void counts_from_cumulative(const Count& N, std::size_t n, std::size_t m, std::span<std::uint32_t> counts,
+                            std::size_t block) {
+  for_each_block(n, block, [&](std::size_t, std::size_t i0, std::size_t i1) {
+    std::uint32_t* c = counts.data();
+    std::uint32_t previous = i0 == 0 ? 0u : static_cast<std::uint32_t>(N(i0 - 1));
+    std::size_t i = i0;
+    if constexpr (requires(std::uint32_t* v) { N.chunk(i, m, v); }) {
+      alignas(64) std::uint32_t v[kLanes];
+      for (; i + kLanes <= i1; i += kLanes) {
+        N.chunk(i, m, v);
+        for (std::size_t k = 0; k < kLanes; ++k) {
+          c[i + k] = v[k] - previous;
+          previous = v[k];
+        }
+      }
+    }
+    for (; i < i1; ++i) {
+      const auto v = static_cast<std::uint32_t>(N(i));
+      c[i] = v - previous;
+      previous = v;
+    }
+  });
+}
+
+}  // namespace
+
+ResamplingSummary Resampler::offspring_counts(std::span<const double> log_weights, std::uint64_t seed,
+                                              std::uint64_t stream, std::size_t offspring,
+                                              std::span<std::uint32_t> counts) {
+  const std::size_t n = log_weights.size(), m = offspring;
+  if (counts.size() != n)
+    throw std::invalid_argument("resample: " + std::to_string(counts.size()) + " counts for " + std::to_string(n) +
+                                " particles (expected one per particle)");
+  const ResamplingScheme scheme = options_.scheme;
+  if (scheme == ResamplingScheme::multinomial || scheme == ResamplingScheme::residual) {
+    if (m > kMaxIndex)
+      throw std::invalid_argument("resample: " + std::to_string(m) + " offspring; at most 2^32 - 1 are supported");
+    ancestors_.resize(m);
+    const ResamplingSummary summary = resample(log_weights, seed, stream, ancestors_);
+    std::fill(counts.begin(), counts.end(), 0u);
+    for (const std::uint32_t a : ancestors_) ++counts[a];  // ascending: one sequential pass
+    return summary;
+  }
+  if (n == 0) throw std::invalid_argument("resample: no particles (log_weights is empty)");
+  if (m == 0) throw std::invalid_argument("resample: no offspring requested (offspring = 0)");
+  if (n > kMaxIndex)
+    throw std::invalid_argument("resample: " + std::to_string(n) +
+                                " particles; at most 2^32 - 1 fit the 32-bit ancestor indices");
+  if (m > kMaxIndex)
+    throw std::invalid_argument("resample: " + std::to_string(m) + " offspring; at most 2^32 - 1 are supported");
+  const std::size_t block = options_.block_size;
+  ResamplingSummary summary;
+  summary.scheme = scheme;
+  summary.particles = n;
+  summary.offspring = m;
+  const Normalized norm = normalize(log_weights, false, summary);
+  const double* C = cumulative_.data();
+  const std::size_t last = norm.last;
+  const double inv = static_cast<double>(m) / norm.total;
+  const double md = static_cast<double>(m);
+  if (scheme == ResamplingScheme::systematic) {
+    double u = 0;
+    fill_uniform(seed, stream, std::span<double>(&u, 1));
+    counts_from_cumulative(SystematicCount{C, inv, u, md, last, m}, n, m, counts, block);
+  } else {  // stratified: the positions and N of resample()
+    positions_.resize(m + 2);
+    double* T = positions_.data();
+    T[0] = -kInf;
+    T[m + 1] = kInf;
+    for_each_block(m, block, [&](std::size_t b, std::size_t j0, std::size_t j1) {
+      fill_uniform(seed, stream + b, std::span<double>(T + 1 + j0, j1 - j0));
+      for (std::size_t j = j0; j < j1; ++j) T[j + 1] += static_cast<double>(j);
+    });
+    auto N = [=](std::size_t i) -> std::size_t {
+      const double s = C[i] * inv;
+      const std::size_t k = static_cast<std::size_t>(std::clamp(std::floor(s), 0.0, md));
+      const std::size_t c = k + (T[k] < s) + (T[k + 1] < s) - 1;
+      return i >= last ? m : c;
+    };
+    counts_from_cumulative(N, n, m, counts, block);
   }
   return summary;
 }

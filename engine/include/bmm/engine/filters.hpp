@@ -8,7 +8,10 @@
 //   SmcFilter (II.C.2): M equally weighted particles. A step weights them by the measurement mixture
 //     (SIMD log-density, TBB-parallel), resamples (systematic by default), fits a mixture to the
 //     resampled particles (sample consensus by default) — that fit is the posterior —, and samples the
-//     next prior's particles from it.
+//     next prior's particles from it. The resampled set is handed to the fit as its distinct
+//     ancestors weighted by their copy counts (the same sample set: a copy count is a multiplicity),
+//     so that copies of one particle are one sample to the fit (a component needs several distinct
+//     ones: SampleConsensusOptions::min_inliers) and no M-particle gather is needed.
 //   MultiplyReduceFilter (II.C.1): posterior = the exact product of the prior and measurement
 //     mixtures (eq. 13, weights carrying each pair's integral), reduced to N_max components (Runnalls
 //     by default, eq. 14).
@@ -117,10 +120,12 @@ class SmcFilter final : public OrientationFilter {
   std::unique_ptr<MixtureFitter> fitter_;
   Resampler resampler_;
   QuaternionArray<double> particles_;  // prior particles
-  QuaternionArray<double> resampled_;  // posterior particles (gathered ancestors)
+  QuaternionArray<double> ancestors_;  // posterior particles: the distinct resampled ancestors ...
+  std::vector<double> multiplicity_;   // ... and their copy counts
   std::vector<double> log_weights_;
-  std::vector<std::uint32_t> ancestors_;
-  std::vector<std::size_t> counts_;
+  std::vector<std::uint32_t> offspring_;    // copies of each prior particle
+  std::vector<std::size_t> block_offsets_;  // compaction: first output of each particle block
+  std::vector<std::size_t> counts_;         // sampling: samples per posterior component
   BinghamMixture posterior_;
   std::size_t steps_ = 0;
   StepSummary summary_;

@@ -19,8 +19,11 @@
 //     3. classify every remaining sample with it and refit (exact ML fit) on the inliers; the
 //        component's weight is the inliers' share of the total sample weight; remove them;
 //   until max_components, too few samples left, or the round's component fails the acceptance
-//   tests (min_inliers, min_weight, min_contrast). Leftover samples become a uniform component
-//   of their weight share. The options say where and why the constants differ from Glover's.
+//   tests (min_weight, min_contrast). A component must also be supported by min_inliers effective
+//   distinct samples, n_eff = (sum_inliers w)^2 / sum_inliers w^2 (Kish), weights = multiplicities:
+//   one that is not (a heavy sample and a few neighbours) is no component — its inliers join the
+//   leftovers and the rounds go on. Leftover samples become a uniform component of their weight
+//   share. The options say where and why the constants differ from Glover's.
 //
 // EmFitter — expectation-maximization for a Bingham mixture with an optional uniform component:
 //     E-step  r_ic = alpha_c B_c(x_i) / sum_d alpha_d B_d(x_i)  (in log space, log-sum-exp),
@@ -38,9 +41,13 @@
 // is split into fixed blocks whose partial sums are combined in block order, so a seed gives the
 // same mixture, bit for bit, on any thread count.
 //
-// Weighted samples: weights w_i >= 0 (any positive sum; empty span = all 1) act as repetition
-// counts: random subsets are drawn with probabilities proportional to w_i, all sums are weighted,
-// and thresholds are weight shares — a sample of weight 3 behaves like three copies of it.
+// Weighted samples: weights w_i >= 0 (any positive sum; empty span = all 1) act as multiplicities:
+// random subsets are drawn with probabilities proportional to w_i, all sums are weighted, and
+// thresholds are weight shares — a sample of weight 3 behaves like three copies of it, except that
+// it is one distinct sample (min_inliers). Exact copies of a sample that follow it directly (the
+// output of a resampler, whose ancestors are ascending) are merged into one sample of their summed
+// weight, so they too count once; copies elsewhere in the input count as distinct samples. The SMC
+// filter passes its resampled particles as distinct ancestors weighted by their copy counts.
 //
 // Work space: the per-sample buffers (remaining samples, masks, per-block sums, thread-local
 // scratch) are owned by the fitter and reused, so a fitter object fits many sample sets without
@@ -75,6 +82,14 @@ struct MixtureFitSummary {
   std::uint64_t candidates = 0;
   /// EM: components dropped because their weight vanished.
   std::size_t dropped = 0;
+  /// Sample consensus: distinct samples fitted (positive weight, adjacent exact copies merged).
+  std::size_t distinct_samples = 0;
+  /// Sample consensus: rounds whose component had the weight and contrast of a component but fewer
+  /// than min_inliers effective distinct samples (e.g. one particle copied by resampling); their
+  /// inliers went to the uniform component.
+  std::size_t unsupported = 0;
+  /// Sample consensus: the weight share of those inliers (part of uniform_weight).
+  double unsupported_weight = 0;
   /// Sample consensus: stopped by its acceptance tests or by running out of samples, not by
   /// max_components. EM: the log-likelihood change fell below the tolerance.
   bool converged = false;
@@ -201,8 +216,16 @@ struct SampleConsensusOptions {
   /// refit on its inliers in the scoring subset until they stop changing (typically 2-4 passes);
   /// the winner then classifies all remaining samples. In [0, 100].
   int refinement_passes = 8;
-  /// Fewest inlier samples (of positive weight) of a component [20]: 4, the minimal subset, so that a
-  /// four-sample input still gives its Bingham; large inputs are governed by min_weight. >= 1.
+  /// Fewest effective distinct inlier samples of a component, n_eff = (sum w)^2 / sum w^2 over its
+  /// inliers (= their number for equal weights) [20 samples, copies counted]: 4, the minimal
+  /// subset (fewer distinct samples have a singular scatter, whose ML concentrations are infinite:
+  /// the fit clamps them at FitOptions::min_kappa), so that a four-sample input still gives its
+  /// Bingham; large inputs are governed by min_weight. Why effective and distinct: after resampling
+  /// a lone particle near a flipped measurement can hold 1-10% of the posterior as ~1000 copies;
+  /// counted as samples they pass every other test and become a component with K at the clamp
+  /// (-1e5) whose peak density wins the MAP estimate (measured: 18 of 126 SMC runs on the filter
+  /// sequences with p_G, kappa -60/-27, max. MAP error 70-170 deg). A component that fails this
+  /// test gives its inliers to the uniform component, and the search goes on. >= 1.
   std::size_t min_inliers = 4;
   /// Smallest weight share of the total a new component may take [none: 20 samples].
   /// 20 of 100k is 0.02%: Glover's loop goes on fitting components to the leftover tails and

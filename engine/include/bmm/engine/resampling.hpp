@@ -94,6 +94,16 @@ class Resampler {
   ResamplingSummary resample(std::span<const double> log_weights, std::uint64_t seed, std::uint64_t stream,
                              std::span<std::uint32_t> ancestors);
 
+  /// The same draw as resample() with `offspring` outputs, given as each particle's number of
+  /// copies: counts[i] = #{j : ancestors[j] = i} (counts.size() = log_weights.size(), sum =
+  /// offspring), bit-identical to counting resample()'s ancestors. Systematic and stratified compute
+  /// them directly, N(i) - N(i - 1), one vectorized pass with no scatter and no ancestor array;
+  /// multinomial and residual count their ancestors (the residual scheme's own copies). For a
+  /// caller that needs the distinct ancestors and their multiplicities (the SMC filter's fit), not
+  /// the offspring in order. Throws as resample(), and when counts.size() != log_weights.size().
+  ResamplingSummary offspring_counts(std::span<const double> log_weights, std::uint64_t seed, std::uint64_t stream,
+                                     std::size_t offspring, std::span<std::uint32_t> counts);
+
   const ResamplingOptions& options() const { return options_; }
 
  private:
@@ -118,6 +128,7 @@ class Resampler {
   std::vector<double> positions_;   // stratified: j + U_j with sentinels; multinomial/residual: t_j (M' + 2)
   std::vector<std::uint32_t> counts_;  // residual: copies per particle, then their prefix sums (M)
   std::vector<BlockStats> blocks_;
+  std::vector<std::uint32_t> ancestors_;  // offspring_counts of multinomial/residual (M')
   std::vector<double> block_sums_;  // multinomial/residual: per-block sums of exponentials
 };
 
