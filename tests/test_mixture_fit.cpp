@@ -247,9 +247,9 @@ TEST_CASE("degenerate inputs give finite, meaningful fits") {
     }
   }
   SUBCASE("all samples identical") {
-    // 500 copies of one rotation are one distinct sample: a location but no shape (its scatter is
-    // singular, the ML concentrations infinite), so no Bingham component (min_inliers): the fit is
-    // the uniform distribution, not a component at the concentration clamp.
+    // 500 copies of one rotation are one distinct sample: too few for a component of its own
+    // (min_inliers), but the whole input: the fit falls back to the ML fit of the input, all weight
+    // on one Bingham at q, clamped at FitOptions::min_kappa (a collapsed posterior, not no information).
     QuaternionArray<double> s(500);
     for (std::size_t i = 0; i < 500; ++i) s.set(i, q);
     for (auto& fitter : both_fitters()) {
@@ -257,7 +257,8 @@ TEST_CASE("degenerate inputs give finite, meaningful fits") {
       const BinghamMixture m = fitter->fit(s, 1);
       REQUIRE(finite(m));
       REQUIRE(m.size() == 1);
-      CHECK(m.component(0).kappa().isZero(0.0));
+      CHECK(angular_distance_deg(m.component(0).mode_quaternion(), q) < 1e-6);
+      CHECK(m.component(0).kappa()[2] == doctest::Approx(FitOptions{}.min_kappa));
       CHECK(m.weight(0) == 1.0);
     }
     SampleConsensusFitter consensus;

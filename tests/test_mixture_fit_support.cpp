@@ -146,3 +146,29 @@ TEST_CASE("an unsupported heavy sample does not stop the search: smaller real co
     CHECK(fitter.summary().unsupported_weight >= wu - 1e-12);
   }
 }
+
+TEST_CASE("a posterior collapsed onto a few particles keeps its location (no uniform fit)") {
+  // A likelihood far narrower than the prior's spread leaves the weight on a handful of particles:
+  // after resampling, 3 distinct rotations 0.5 degrees apart with ~33k copies each. No component has
+  // min_inliers = 4 distinct samples, but the data say where the object is: the fit must be one
+  // concentrated Bingham there, not the uniform distribution (which would restart the filter).
+  const Quaternion q = Quaternion(0.4, 0.2, -0.6, 0.66).normalized();
+  const Quaternion near[3] = {q, (q * axis_angle(0.5 * M_PI / 180, 1, 0, 0)).normalized(),
+                              (q * axis_angle(0.5 * M_PI / 180, 0, 1, 0)).normalized()};
+  QuaternionArray<double> s(99000);
+  for (std::size_t i = 0; i < s.size(); ++i) s.set(i, near[i / 33000]);
+  for (const MixtureFitMethod method : {MixtureFitMethod::sample_consensus, MixtureFitMethod::em}) {
+    CAPTURE(static_cast<int>(method));
+    MixtureFitOptions o;
+    o.method = method;
+    const BinghamMixture m = make_mixture_fitter(o)->fit(s, 3);
+    REQUIRE(m.size() >= 1);
+    CHECK(uniform_weight_of(m) < 1e-12);
+    std::size_t heaviest = 0;
+    for (std::size_t i = 1; i < m.size(); ++i)
+      if (m.weight(i) > m.weight(heaviest)) heaviest = i;
+    const Quaternion mode = m.component(heaviest).mode_quaternion();
+    CHECK(std::abs(mode.dot(q)) > std::cos(1.0 * M_PI / 360));  // within 1 degree of rotation
+    CHECK(m.component(heaviest).kappa()[0] < -1000);            // concentrated, not a broad blob
+  }
+}

@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <stdexcept>
 #include <utility>
 #include <vector>
@@ -675,6 +676,8 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
   bool converged = true;
   const std::size_t min_samples = std::max(o.min_inliers, kMinimalSubset);
   double unsupported_weight = 0;  // inliers of rejected, too thinly supported components
+  std::optional<Bingham> heaviest_unsupported;
+  double heaviest_unsupported_weight = 0;
 
   for (int round = 0;; ++round) {
     if (static_cast<int>(components.size()) >= o.max_components) {
@@ -901,6 +904,12 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
     } else {
       unsupported_weight += inliers.weight;
       ++summary_.unsupported;
+      // Kept in case nothing is supported: a posterior collapsed onto a few particles (a likelihood
+      // far narrower than the prior's spread) is information, and uniform would discard all of it.
+      if (!heaviest_unsupported || inliers.weight > heaviest_unsupported_weight) {
+        heaviest_unsupported = fit_bingham(inliers.scatter(), o.fit);
+        heaviest_unsupported_weight = inliers.weight;
+      }
     }
 
     // Remove the inliers: the next round works on the outliers.
@@ -915,6 +924,21 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
     }
   }
 
+  // No supported component at all: the heaviest unsupported one stands in, or, for an input of fewer
+  // distinct samples than a component needs (all copies of one particle), the ML fit of the whole
+  // input (concentrations at the fit's clamp for one distinct sample). A posterior collapsed onto a
+  // few particles (a likelihood far narrower than the prior's spread) is information; a uniform fit
+  // would forget it.
+  if (components.empty() && heaviest_unsupported) {
+    components.push_back(*heaviest_unsupported);
+    component_weights.push_back(heaviest_unsupported_weight);
+    unsupported_weight -= heaviest_unsupported_weight;
+    --summary_.unsupported;
+  } else if (components.empty() && summary_.distinct_samples > 0 && summary_.distinct_samples < min_samples) {
+    components.push_back(fit_bingham(samples, weights, o.fit));
+    component_weights.push_back(remaining_weight);
+    remaining_weight = 0;
+  }
   summary_.converged = converged;
   summary_.components = components.size();
   summary_.unsupported_weight = unsupported_weight / info.total_weight;
