@@ -361,3 +361,95 @@ TEST_CASE("bad input matrix: synth flags leave no output directory behind") {
       synth({}, {"'teapot'"}, "teapot"),
   });
 }
+
+TEST_CASE("bad input matrix: egi leaves no PNG behind") {
+  const auto egi = [](const std::string& input, std::vector<std::string> extra, std::vector<std::string> words) {
+    std::vector<std::string> args = {"egi", "@in.json", "-o", "@out.png"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return Case{args, std::move(words), {{"in.json", input}}, {"out.png"}};
+  };
+  const std::string component = R"({"weight": 0.5, "kappa": [-3, -2, -1], "V": )" + kIdentityV + "}";
+  check_cases({
+      egi(R"({"kappa": [NaN, -2, -1], "V": )" + kIdentityV + "}", {}, {"in.json", "parse error"}),
+      egi(R"({"kappa": [1, -2, -1], "V": )" + kIdentityV + "}", {}, {"in.json", "k1 = 1 is positive"}),
+      egi(R"({"kappa": [-3, -2, -1], "V": [[1, 0, 0, 0], [1, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})", {},
+          {"in.json", "V"}),
+      egi(R"({"components": [)" + component + "]}", {}, {"in.json", "weight"}),
+      egi(R"({"components": [)" + component + "," + R"({"weight": -0.5, "kappa": [-3, -2, -1], "V": )" +
+              kIdentityV + "}]}",
+          {}, {"in.json", "weight"}),
+      egi(R"({"components": []})", {}, {"in.json", "components"}),
+      egi("", {}, {"in.json", "empty"}),
+      egi(kBinary, {}, {"in.json"}),
+      egi(kGoodBingham.substr(0, 30), {}, {"in.json", "parse error"}),
+      egi(kGoodBingham, {"-n", "0"}, {"-n"}),
+      egi(kGoodBingham, {"-n", "nan"}, {"-n"}),
+      egi(kGoodBingham, {"--point", "0,0,0"}, {"--point"}),
+      egi(kGoodBingham, {"--point", "nan,1,1"}, {"--point"}),
+      egi(kGoodBingham, {"--bins", "0"}, {"--bins"}),
+      egi(kGoodBingham, {"--width", "0"}, {"--width"}),
+      egi(kGoodBingham, {"--reduce", "x"}, {"--reduce"}),
+      egi(kGoodBingham, {"--bogus"}, {"--bogus"}),
+      Case{{"egi", "@in.json"}, {"-o"}, {{"in.json", kGoodBingham}}},
+      Case{{"egi", "@missing.json", "-o", "@out.png"}, {"missing.json"}, {}, {"out.png"}},
+  });
+}
+
+TEST_CASE("bad input matrix: plot-errors leaves no PNG behind") {
+  const auto plot = [](const std::string& input, std::vector<std::string> extra, std::vector<std::string> words) {
+    std::vector<std::string> args = {"plot-errors", "@e.csv", "-o", "@out.png"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return Case{args, std::move(words), {{"e.csv", input}}, {"out.png"}};
+  };
+  const std::string h = "view,w,x,y,z,error_deg\n";
+  const std::string good = h + "0,1,0,0,0,1.5\n1,1,0,0,0,0.5\n";
+  check_cases({
+      plot(h + "0,1,0,0,0,nan\n", {}, {"e.csv:2", "error_deg"}),
+      plot(h + "0,1,0,0,0,inf\n", {}, {"e.csv:2", "error_deg"}),
+      plot(h + "x,1,0,0,0,1\n", {}, {"e.csv:2", "view"}),
+      plot(h + "0,1,0,0\n", {}, {"e.csv:2", "fields"}),
+      plot("view,w,x,y,z\n0,1,0,0,0\n", {}, {"e.csv", "error_deg"}),
+      plot(h, {}, {"e.csv", "no data lines"}),
+      plot("", {}, {"e.csv"}),
+      plot(kBinary, {}, {"e.csv"}),
+      plot(good, {"--width", "0"}, {"--width"}),
+      plot(good, {"--height", "nan"}, {"--height"}),
+      plot(good, {"--bogus"}, {"--bogus"}),
+      Case{{"plot-errors", "@e.csv"}, {"-o"}, {{"e.csv", good}}},
+      Case{{"plot-errors", "@missing.csv", "-o", "@out.png"}, {"missing.csv"}, {}, {"out.png"}},
+      Case{{"plot-errors", "-o", "@out.png"}, {"FILE", "required"}, {}, {"out.png"}},
+  });
+}
+
+TEST_CASE("bad input matrix: sweep sequences, truths and configs leave no table behind") {
+  const std::string truth = R"({"orientation": [1, 0, 0, 0]})";
+  const auto sweep = [&](const std::string& sequence, std::vector<std::string> extra, std::vector<std::string> words,
+                         const std::string& config = R"({"particles": [], "n_max": [1], "kappa": [-60]})") {
+    std::vector<std::string> args = {"sweep", "@s/sequence.csv", "--config", "@grid.json", "--csv", "@out.csv",
+                                     "--markdown", "@out.md"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return Case{args, std::move(words),
+                {{"s/", ""}, {"s/sequence.csv", sequence}, {"s/truth.json", truth}, {"grid.json", config}},
+                {"out.csv", "out.md"}};
+  };
+  check_cases({
+      sweep("view,w,x,y,z\n0,nan,0,0,0\n", {}, {"sequence.csv:2", "not finite"}),
+      sweep("view,w,x,y,z\n0,1,1,0,0\n", {}, {"sequence.csv:2", "norm"}),
+      sweep("view,w,x,y,z\n0,1,0,0\n", {}, {"sequence.csv:2", "missing"}),
+      sweep("", {}, {"sequence.csv", "empty"}),
+      sweep(kBinary, {}, {"sequence.csv:1"}),
+      sweep(kGoodSequence, {}, {"grid.json", "kappa"}, R"({"kappa": [60]})"),
+      sweep(kGoodSequence, {}, {"grid.json", "kapa"}, R"({"kapa": [-60]})"),
+      sweep(kGoodSequence, {}, {"grid.json", "gaussian_alpha"}, R"({"gaussian_alpha": [[0.5, 0.4]]})"),
+      sweep(kGoodSequence, {}, {"grid.json", "gaussian_alpha"}, R"({"gaussian_alpha": [[1.5, -0.5]]})"),
+      sweep(kGoodSequence, {}, {"grid.json", "number out of range"}, R"({"kappa": [-1e400]})"),
+      sweep(kGoodSequence, {}, {"grid.json"}, kBinary),
+      sweep(kGoodSequence, {}, {"grid.json"}, ""),
+      sweep(kGoodSequence, {"--truth", "1,1,0,0"}, {"--truth", "norm"}),
+      sweep(kGoodSequence, {"--truth", "nan,0,0,0"}, {"--truth"}),
+      sweep(kGoodSequence, {"--table", "2"}, {"--table"}),
+      sweep(kGoodSequence, {"--threads", "nan"}, {"--threads"}),
+      sweep(kGoodSequence, {"--bogus"}, {"--bogus"}),
+      Case{{"sweep", "@missing.csv", "--csv", "@out.csv"}, {"missing.csv"}, {}, {"out.csv"}},
+  });
+}

@@ -143,7 +143,7 @@ TEST_CASE("bmm plot-errors: fuse CSVs and a synth truth.json become one line plo
   const std::string ragged = dir.write("ragged.csv", "view,w,x,y,z,error_deg\n0,1,0,0\n");
   const std::string text = dir.write("text.csv", "view,w,x,y,z,error_deg\n0,1,0,0,0,abc\n");
   check_failure(run_bmm(dir, {"plot-errors", no_error, "-o", out}), pics, "error_deg");
-  check_failure(run_bmm(dir, {"plot-errors", ragged, "-o", out}), pics, "line 2");
+  check_failure(run_bmm(dir, {"plot-errors", ragged, "-o", out}), pics, ".csv:2: ");
   check_failure(run_bmm(dir, {"plot-errors", text, "-o", out}), pics, "abc");
   check_failure(run_bmm(dir, {"plot-errors", "-o", out}), pics, "FILE");
   check_failure(run_bmm(dir, {"plot-errors", a, "--height", "20", "-o", out}), pics, "too small");

@@ -8,9 +8,12 @@
 # Fig. 2: an 8-component mixture, two components per fold of a 4-fold symmetry about z, reduced one
 #         component at a time with Runnalls' merge (bmm egi --reduce N, N = 8..1).
 # Fig. 3: MAP error over the views of `bmm synth valve|filter --seed 1` for the best SMC and M+R
-#         settings of Table II, beside the raw measurement error.
+#         settings of Table II, beside the baselines (bmm fuse --filter raw|average|histogram): the raw
+#         measurement, the quaternion average and the histogram filter on a 300,000-rotation grid.
 # Fig. 4: MAP error over the views of the 20 synthetic bunny and mug sequences (SMC, view model,
-#         view kappa -27 for the bunny and -120 for the mug, as in the paper).
+#         view kappa -27 for the bunny and -120 for the mug, as in the paper); fig4_*_baselines.png:
+#         the per-view mean and median over the 20 sequences of SMC and of the histogram filter with
+#         the same view model (raw and average need rotation measurements: none here).
 # Everything is seeded: the same bmm gives the same PNGs. Needs python3 (reads the synth truth).
 set -euo pipefail
 [ $# -ge 1 ] || { echo "usage: $0 path/to/bmm [OUT_DIR]" >&2; exit 2; }
@@ -75,18 +78,34 @@ for object in valve filter; do
     --truth "$truth" --seed 1 > "$d/mr.csv"
   "$bmm" fuse "$d/sequence.csv" --model gaussian --filter smc --particles 100000 --alpha 0.9,0.1 --kappa -27 \
     --truth "$truth" --seed 1 > "$d/smc.csv"
-  curves=("$d/truth.json:raw measurement" "$d/smc.csv:SMC (M=100000, k=-27)" "$d/mr.csv:M+R (Nmax=1, k=-60)")
+  # The baselines: raw and average use no model (and no seed); the histogram filter the p_G of M+R.
+  "$bmm" fuse "$d/sequence.csv" --filter raw --truth "$truth" > "$d/raw.csv"
+  "$bmm" fuse "$d/sequence.csv" --filter average --truth "$truth" > "$d/average.csv"
+  "$bmm" fuse "$d/sequence.csv" --model gaussian --filter histogram --alpha 0.95,0.05 --kappa -60 \
+    --truth "$truth" > "$d/histogram.csv"
+  curves=("$d/raw.csv:raw measurement" "$d/average.csv:quaternion average"
+          "$d/histogram.csv:histogram (G=300000, k=-60)" "$d/smc.csv:SMC (M=100000, k=-27)"
+          "$d/mr.csv:M+R (Nmax=1, k=-60)")
+  files=(mr.csv smc.csv raw.csv average.csv histogram.csv truth.json)
   if [ $object = filter ]; then
-    # The 4-fold symmetric model p_S with SMC (Table III).
+    # The 4-fold symmetric model p_S with SMC (Table III) and with the histogram filter.
     "$bmm" fuse "$d/sequence.csv" --model symmetric --filter smc --particles 100000 \
       --alpha 0.45,0.15,0.15,0.15,0.1 --kappa -60 --truth "$truth" --seed 1 > "$d/smc_sym.csv"
+    "$bmm" fuse "$d/sequence.csv" --model symmetric --filter histogram \
+      --alpha 0.45,0.15,0.15,0.15,0.1 --kappa -60 --truth "$truth" > "$d/histogram_sym.csv"
     curves+=("$d/smc_sym.csv:SMC p_S (k=-60)")
+    files+=(smc_sym.csv histogram_sym.csv)
+    if cmp -s "$d/histogram.csv" "$d/histogram_sym.csv"; then
+      # The same grid rotation in every view (seed 1): one curve, so that neither hides the other.
+      curves[2]="$d/histogram.csv:histogram p_G = p_S (G=300000, k=-60)"
+    else
+      curves+=("$d/histogram_sym.csv:histogram p_S (k=-60)")
+    fi
   fi
-  "$bmm" plot-errors "${curves[@]}" --log-y --title "Fig. 3: $object (bmm synth $object --seed 1)" \
+  "$bmm" plot-errors "${curves[@]}" --log-y --legend-below --title "Fig. 3: $object (bmm synth $object --seed 1)" \
     -o "fig3_$object.png" > "fig3_$object.json"
   mkdir -p "fig3_$object"
-  cp "$d/mr.csv" "$d/smc.csv" "$d/truth.json" "fig3_$object/"
-  [ $object != filter ] || cp "$d/smc_sym.csv" "fig3_$object/"
+  for f in "${files[@]}"; do cp "$d/$f" "fig3_$object/"; done
 done
 
 # --- Fig. 4 ----------------------------------------------------------------------------------------
@@ -103,9 +122,30 @@ for object in bunny mug; do
     truth=$(python3 -c 'import json,sys; print(",".join(repr(v) for v in json.load(open(sys.argv[1]))["sequences"][int(sys.argv[2])]["orientation"]))' "$d/truth.json" $index)
     "$bmm" fuse "$seq" --model views --directions "$d/directions.csv" --filter smc --particles "$fig4_particles" \
       --view-kappa $view_kappa --truth "$truth" --seed 1 > "$d/fused_$name.csv"
+    "$bmm" fuse "$seq" --model views --directions "$d/directions.csv" --filter histogram \
+      --view-kappa $view_kappa --truth "$truth" > "$d/histogram_$name.csv"
     curves+=("$d/fused_$name.csv:${name#seq_}")
   done
   "$bmm" plot-errors "${curves[@]}" --no-legend --title "Fig. 4: $object, 20 sequences (SMC, M=$fig4_particles, k=$view_kappa)" \
     -o "fig4_$object.png" > "fig4_$object.json"
+  # Per view, the mean and the median over the 20 sequences, as CSVs view,error_deg for plot-errors.
+  python3 - "$d" <<'PY'
+import csv, glob, os, statistics, sys
+d = sys.argv[1]
+for prefix in ("fused", "histogram"):
+    per_view = {}
+    for path in sorted(glob.glob(os.path.join(d, prefix + "_seq_*.csv"))):
+        for row in csv.DictReader(open(path)):
+            per_view.setdefault(int(row["view"]), []).append(float(row["error_deg"]))
+    for stat, f in (("mean", statistics.fmean), ("median", statistics.median)):
+        with open(os.path.join(d, f"{prefix}_{stat}.csv"), "w") as out:
+            out.write("view,error_deg\n")
+            for v in sorted(per_view):
+                out.write(f"{v},{f(per_view[v])!r}\n")
+PY
+  "$bmm" plot-errors "$d/fused_mean.csv:SMC, mean of 20" "$d/fused_median.csv:SMC, median of 20" \
+    "$d/histogram_mean.csv:histogram (G=300000), mean of 20" "$d/histogram_median.csv:histogram (G=300000), median of 20" \
+    --log-y --title "Fig. 4: $object, SMC (M=$fig4_particles) vs histogram, k=$view_kappa" \
+    -o "fig4_${object}_baselines.png" > "fig4_${object}_baselines.json"
 done
 ls -l "$out"/*.png

@@ -2,9 +2,11 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
+#include <utility>
 
 namespace bmm {
 
@@ -61,17 +63,62 @@ HistogramFilter::HistogramFilter(const QuaternionArray<double>& grid) : grid_(&g
   scratch_.resize(grid_->size());
 }
 
+HistogramFilter::HistogramFilter(const HistogramFilter& other)
+    : owned_grid_(other.owned_grid_),
+      grid_(other.grid_ == &other.owned_grid_ ? &owned_grid_ : other.grid_),
+      log_posterior_(other.log_posterior_),
+      scratch_(other.scratch_),
+      steps_(other.steps_) {}
+
+HistogramFilter::HistogramFilter(HistogramFilter&& other) noexcept
+    : owned_grid_(std::move(other.owned_grid_)),
+      grid_(other.grid_ == &other.owned_grid_ ? &owned_grid_ : other.grid_),
+      log_posterior_(std::move(other.log_posterior_)),
+      scratch_(std::move(other.scratch_)),
+      steps_(other.steps_) {}
+
+HistogramFilter& HistogramFilter::operator=(const HistogramFilter& other) {
+  if (this != &other) *this = HistogramFilter(other);
+  return *this;
+}
+
+HistogramFilter& HistogramFilter::operator=(HistogramFilter&& other) noexcept {
+  if (this == &other) return *this;
+  const bool owned = other.grid_ == &other.owned_grid_;
+  owned_grid_ = std::move(other.owned_grid_);
+  grid_ = owned ? &owned_grid_ : other.grid_;
+  log_posterior_ = std::move(other.log_posterior_);
+  scratch_ = std::move(other.scratch_);
+  steps_ = other.steps_;
+  return *this;
+}
+
 void HistogramFilter::step(const BinghamMixture& measurement) {
   measurement.log_density(grid_->view(), std::span<double>(scratch_));
   for (std::size_t k = 0; k < log_posterior_.size(); ++k) log_posterior_[k] += scratch_[k];
   ++steps_;
 }
 
-Quaternion HistogramFilter::map_estimate() const {
+std::size_t HistogramFilter::map_index() const {
   std::size_t best = 0;
   for (std::size_t k = 1; k < log_posterior_.size(); ++k)
     if (log_posterior_[k] > log_posterior_[best]) best = k;
-  return (*grid_)[best];
+  return best;
+}
+
+Quaternion HistogramFilter::map_estimate() const { return (*grid_)[map_index()]; }
+
+double HistogramFilter::log_density(std::size_t k) const {
+  if (k >= log_posterior_.size())
+    throw std::invalid_argument("HistogramFilter::log_density: index " + std::to_string(k) + " >= grid size " +
+                                std::to_string(log_posterior_.size()));
+  // log sum_j exp(lp_j), shifted by the maximum so that nothing overflows or underflows to all zeros.
+  double top = log_posterior_[0];
+  for (double lp : log_posterior_) top = std::max(top, lp);
+  double sum = 0;
+  for (double lp : log_posterior_) sum += std::exp(lp - top);
+  const double n = static_cast<double>(log_posterior_.size());
+  return log_posterior_[k] - top - std::log(sum) + std::log(n / (2 * std::numbers::pi * std::numbers::pi));
 }
 
 }  // namespace bmm

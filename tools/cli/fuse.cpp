@@ -6,8 +6,14 @@
 // (eq. 6, uniform first prior), and the MAP estimate of the posterior (sec. II-B: 50,000 samples,
 // the most probable one, refined) is written and flushed at once, so that the lines of the views
 // fused before an error are kept.
+//
+// The baselines of bmm/engine/baselines.hpp (paper Fig. 3) write the same lines: raw (the estimate
+// after view t is z_t), average (Markley's average of z_0..z_t; both use no measurement model, so
+// they need rotation measurements and know no symmetry) and histogram (the exact posterior of the
+// chosen model on a fixed rotation grid, its MAP the grid rotation of largest posterior).
 #include "common.hpp"
 
+#include "bmm/engine/baselines.hpp"
 #include "bmm/engine/filters.hpp"
 #include "bmm/io/sequence.hpp"
 #include "bmm/io/text.hpp"
@@ -45,18 +51,19 @@ constexpr double kAlphaRenormalizeTolerance = 0.02;
 /// Upper bounds for the integer flags: far above any use, low enough that nothing absurd is allocated.
 constexpr std::uint64_t kMaxFolds = 1000;
 constexpr std::uint64_t kMaxThreads = 1024;
+constexpr std::uint64_t kMaxGrid = 100000000;  // HistogramOptions::validate's bound
 
 struct FuseArgs {
   std::string sequence;
   std::string filter;  // empty: kDefaultFilter
   std::string model;
   // Empty = not given: defaults apply, and flags that do not fit the filter/model are detected.
-  std::string kappa, alpha, particles, nmax, symmetry_axis, folds, directions, view_kappa, truth, threads;
-  std::string seed = "0";
+  std::string kappa, alpha, particles, nmax, symmetry_axis, folds, directions, view_kappa, truth, threads, grid;
+  std::string seed;  // empty: 0
   bool json = false;
 };
 
-enum class FilterKind { smc, mr };
+enum class FilterKind { smc, mr, raw, average, histogram };
 enum class ModelKind { gaussian, symmetric, views };
 
 // A flag that would have no effect with the chosen filter / model is an error, not silently ignored.
@@ -164,13 +171,19 @@ bool header_starts_with(const std::string& text, std::string_view prefix) {
 
 using Model = std::variant<GaussianMeasurementModel, SymmetricMeasurementModel, ViewClassificationModel>;
 
+// raw and average: no measurement model, no posterior density (model-free baselines).
+bool model_free(FilterKind f) { return f == FilterKind::raw || f == FilterKind::average; }
+bool is_baseline(FilterKind f) { return model_free(f) || f == FilterKind::histogram; }
+
 struct Setup {
   FilterKind filter = FilterKind::smc;
+  std::string filter_name = kDefaultFilter;
   ModelKind model = ModelKind::gaussian;
   std::uint64_t seed = 0;
   int threads = 0;
   std::size_t particles = SmcOptions{}.particles;
   std::size_t n_max = MultiplyReduceOptions{}.n_max;
+  std::size_t grid = HistogramOptions{}.rotations;
   double kappa = kDefaultKappa;
   std::vector<double> alpha;  // empty: the model's default
   std::string alpha_note;
@@ -180,16 +193,60 @@ struct Setup {
   std::optional<Quaternion> truth;
 };
 
+std::optional<Quaternion> parse_truth(const std::string& text) {
+  if (text.empty()) return std::nullopt;
+  const std::vector<double> t = parse_numbers(text, 4, "--truth");
+  const Quaternion q(t[0], t[1], t[2], t[3]);
+  if (!is_unit(q))
+    throw std::invalid_argument("--truth: (w, x, y, z) has norm " + format_number(q.norm()) +
+                                "; expected a unit quaternion (within " + format_number(kUnitNormTolerance) + ")");
+  return q.normalized();
+}
+
 // Everything the flags say, checked before any file is read.
 Setup parse_setup(const FuseArgs& args) {
   Setup s;
   require(args.sequence, "SEQUENCE.csv (the measurement sequence)");
-  if (args.model.empty()) throw std::invalid_argument("--model is required (one of gaussian, symmetric, views)");
 
   const std::string filter = args.filter.empty() ? kDefaultFilter : args.filter;
   if (filter == "smc") s.filter = FilterKind::smc;
   else if (filter == "mr") s.filter = FilterKind::mr;
-  else throw std::invalid_argument("--filter: '" + filter + "' is not one of smc, mr");
+  else if (filter == "raw") s.filter = FilterKind::raw;
+  else if (filter == "average") s.filter = FilterKind::average;
+  else if (filter == "histogram") s.filter = FilterKind::histogram;
+  else throw std::invalid_argument("--filter: '" + filter + "' is not one of smc, mr, raw, average, histogram");
+  s.filter_name = filter;
+  const std::string with_filter = "--filter " + filter;
+
+  if (model_free(s.filter)) {
+    // No likelihood, so nothing of a measurement model applies; a view classification measures no
+    // orientation that could be taken or averaged.
+    if (args.model == "views")
+      throw std::invalid_argument(with_filter + " needs rotation measurements; a view classification measures no "
+                                  "orientation (use --filter histogram, smc or mr with --model views)");
+    const std::string no_model = " does not apply to " + with_filter + " (it uses no measurement model)";
+    reject(args.model, "--model" + no_model);
+    reject(args.kappa, "--kappa" + no_model);
+    reject(args.alpha, "--alpha" + no_model);
+    reject(args.symmetry_axis, "--symmetry-axis" + no_model);
+    reject(args.folds, "--folds" + no_model);
+    reject(args.directions, "--directions" + no_model);
+    reject(args.view_kappa, "--view-kappa" + no_model);
+  } else if (args.model.empty()) {
+    throw std::invalid_argument("--model is required (one of gaussian, symmetric, views)");
+  }
+  if (is_baseline(s.filter)) {
+    reject(args.particles, "--particles applies to --filter smc only (M of SMC)");
+    reject(args.nmax, "--nmax applies to --filter mr only (N_max of multiply & reduce)");
+    reject(args.seed, "--seed does not apply to " + with_filter + " (it draws no random numbers)");
+    reject(args.threads, "--threads does not apply to " + with_filter + " (it runs on one thread)");
+  }
+  if (s.filter != FilterKind::histogram)
+    reject(args.grid, "--grid applies to --filter histogram only (the rotations of its grid)");
+  if (model_free(s.filter)) {
+    s.truth = parse_truth(args.truth);
+    return s;
+  }
 
   if (args.model == "gaussian") s.model = ModelKind::gaussian;
   else if (args.model == "symmetric") s.model = ModelKind::symmetric;
@@ -214,7 +271,7 @@ Setup parse_setup(const FuseArgs& args) {
                                   "directions, CSV x,y,z)");
   }
 
-  s.seed = parse_count(args.seed, "--seed");
+  if (!args.seed.empty()) s.seed = parse_count(args.seed, "--seed");
   if (!args.threads.empty()) s.threads = static_cast<int>(parse_count(args.threads, "--threads", kMaxThreads));
   if (!args.particles.empty()) {
     s.particles = static_cast<std::size_t>(parse_count(args.particles, "--particles"));
@@ -224,14 +281,11 @@ Setup parse_setup(const FuseArgs& args) {
     s.n_max = static_cast<std::size_t>(parse_count(args.nmax, "--nmax"));
     if (s.n_max == 0) throw std::invalid_argument("--nmax: must be >= 1");
   }
-  if (!args.truth.empty()) {
-    const std::vector<double> t = parse_numbers(args.truth, 4, "--truth");
-    const Quaternion q(t[0], t[1], t[2], t[3]);
-    if (!is_unit(q))
-      throw std::invalid_argument("--truth: (w, x, y, z) has norm " + format_number(q.norm()) +
-                                  "; expected a unit quaternion (within " + format_number(kUnitNormTolerance) + ")");
-    s.truth = q.normalized();
+  if (!args.grid.empty()) {
+    s.grid = static_cast<std::size_t>(parse_count(args.grid, "--grid", kMaxGrid));
+    if (s.grid == 0) throw std::invalid_argument("--grid: must be >= 1");
   }
+  s.truth = parse_truth(args.truth);
 
   switch (s.model) {
     case ModelKind::gaussian:
@@ -305,7 +359,7 @@ struct Measurements {
   io::ViewSequence classifications;  // views
 };
 
-Measurements read_measurements(const std::string& path, ModelKind model) {
+Measurements read_measurements(const std::string& path, ModelKind model, FilterKind filter) {
   const Input input = read_input(path);
   Measurements m;
   if (model == ModelKind::views) {
@@ -322,7 +376,10 @@ Measurements read_measurements(const std::string& path, ModelKind model) {
       m.rotations = io::parse_rotation_sequence_csv(input.text, input.source);
     } catch (const io::Error& e) {
       if (header_starts_with(input.text, "view,cam_w"))
-        throw io::Error(std::string(e.what()) + " (this is a view-classification sequence: use --model views)");
+        throw io::Error(std::string(e.what()) +
+                        (model_free(filter) ? " (this is a view-classification sequence: --filter raw and average need "
+                                              "rotation measurements)"
+                                            : " (this is a view-classification sequence: use --model views)"));
       throw;
     }
     m.views = m.rotations.views;
@@ -374,16 +431,46 @@ nlohmann::ordered_json summary_json(const StepSummary& s, FilterKind filter, dou
   return j;
 }
 
+// The summary of a baseline step: the same keys as the filters', those it has no counterpart for
+// null (no mixture, no thread arena: threads_requested null, threads_used 1).
+nlohmann::ordered_json baseline_summary_json(std::size_t step, double seconds, std::optional<double> map_seconds) {
+  nlohmann::ordered_json j;
+  j["step"] = step;
+  j["seconds"] = seconds;
+  for (const char* key : {"weighting_seconds", "resampling_seconds", "fit_seconds", "sampling_seconds",
+                          "product_seconds", "reduction_seconds"})
+    j[key] = nullptr;
+  j["map_seconds"] = map_seconds ? nlohmann::ordered_json(*map_seconds) : nullptr;
+  j["effective_sample_size"] = nullptr;
+  j["components"] = nullptr;
+  j["components_before_reduction"] = nullptr;
+  j["threads_requested"] = nullptr;
+  j["threads_used"] = 1;
+  return j;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+/// One view's output: the estimate, the log posterior density there (null for raw and average) and
+/// the step summary.
+struct ViewEstimate {
+  Quaternion q;
+  nlohmann::ordered_json log_density;
+  nlohmann::ordered_json summary;
+};
+
 void run_fuse(const FuseArgs& args) {
   check_stdin_once({args.sequence, args.directions});
   const Setup setup = parse_setup(args);
 
   std::vector<Eigen::Vector3d> directions;
-  if (setup.model == ModelKind::views) {
+  if (setup.model == ModelKind::views && !model_free(setup.filter)) {
     const Input input = read_input(args.directions);
     directions = io::parse_directions_csv(input.text, input.source);
   }
-  const Measurements measurements = read_measurements(args.sequence, setup.model);
+  const Measurements measurements = read_measurements(args.sequence, setup.model, setup.filter);
   if (setup.model == ModelKind::views && measurements.classifications.direction_count != directions.size()) {
     const std::size_t D = measurements.classifications.direction_count;
     throw std::invalid_argument(args.sequence + " has " + std::to_string(D) + " class probabilities per view (p_0..p_" +
@@ -391,8 +478,18 @@ void run_fuse(const FuseArgs& args) {
                                 std::to_string(directions.size()) +
                                 " directions; expected one probability per training direction");
   }
-  const Model model = make_model(setup, std::move(directions));
-  const std::unique_ptr<OrientationFilter> filter = make_filter(setup);
+  // Everything is built before the header is written, so that a bad setup writes nothing.
+  std::optional<Model> model;
+  if (!model_free(setup.filter)) model.emplace(make_model(setup, std::move(directions)));
+  std::unique_ptr<OrientationFilter> filter;
+  std::optional<HistogramFilter> histogram;
+  if (setup.filter == FilterKind::histogram) {
+    HistogramOptions o;
+    o.rotations = setup.grid;
+    histogram.emplace(o);  // o validated in parse_setup
+  } else if (!model_free(setup.filter)) {
+    filter = make_filter(setup);
+  }
   MapEstimator map_estimator{MapOptions{}};
   // The MAP search runs on the filter's thread count too (its result does not depend on it).
   oneapi::tbb::task_arena arena(setup.threads == 0 ? oneapi::tbb::task_arena::automatic : setup.threads);
@@ -400,17 +497,46 @@ void run_fuse(const FuseArgs& args) {
   if (!setup.alpha_note.empty()) std::cerr << "bmm fuse: note: " << setup.alpha_note << '\n';
   if (!args.json) write_stdout(setup.truth ? "view,w,x,y,z,error_deg\n" : "view,w,x,y,z\n");
 
+  const std::vector<Quaternion>& z = measurements.rotations.orientations;
   for (std::size_t i = 0; i < measurements.views.size(); ++i) {
     const std::uint64_t view = measurements.views[i];
-    StepSummary summary;
-    MapEstimate map;
-    double map_seconds = 0;
+    ViewEstimate out;
     try {
-      const BinghamMixture z = measurement_mixture(model, measurements, i);
-      summary = filter->step(z);
       const auto start = std::chrono::steady_clock::now();
-      arena.execute([&] { map = map_estimator.estimate(filter->posterior(), map_seed(setup.seed, view)); });
-      map_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      switch (setup.filter) {
+        case FilterKind::raw:
+          // As measured: for a symmetric object a flipped measurement is taken as it is.
+          out.q = z[i].normalized();
+          out.summary = baseline_summary_json(i + 1, seconds_since(start), std::nullopt);
+          break;
+        case FilterKind::average:
+          // The same call as bmm sweep's average row; flipped measurements are averaged in as measured.
+          out.q = quaternion_average(std::span(z).first(i + 1));
+          out.summary = baseline_summary_json(i + 1, seconds_since(start), std::nullopt);
+          break;
+        case FilterKind::histogram: {
+          histogram->step(measurement_mixture(*model, measurements, i));
+          const double step_seconds = seconds_since(start);
+          const auto map_start = std::chrono::steady_clock::now();
+          const std::size_t k = histogram->map_index();
+          out.q = histogram->map_estimate();
+          const double map_seconds = seconds_since(map_start);
+          if (args.json) out.log_density = histogram->log_density(k);
+          out.summary = baseline_summary_json(i + 1, step_seconds, map_seconds);
+          break;
+        }
+        case FilterKind::smc:
+        case FilterKind::mr: {
+          const StepSummary summary = filter->step(measurement_mixture(*model, measurements, i));
+          const auto map_start = std::chrono::steady_clock::now();
+          MapEstimate map;
+          arena.execute([&] { map = map_estimator.estimate(filter->posterior(), map_seed(setup.seed, view)); });
+          out.q = map.mode;
+          out.log_density = map.log_density;
+          out.summary = summary_json(summary, setup.filter, seconds_since(map_start));
+          break;
+        }
+      }
     } catch (const std::bad_alloc&) {
       throw;
     } catch (const std::length_error&) {
@@ -419,7 +545,7 @@ void run_fuse(const FuseArgs& args) {
       // Lines already written stay; the error says where the sequence stopped.
       throw std::runtime_error("view " + std::to_string(view) + ": " + e.what());
     }
-    const Quaternion& q = map.mode;
+    const Quaternion& q = out.q;
     const double error = setup.truth ? angular_distance_deg(q, *setup.truth) : 0.0;
     if (args.json) {
       nlohmann::ordered_json j;
@@ -429,8 +555,8 @@ void run_fuse(const FuseArgs& args) {
       j["y"] = q.y;
       j["z"] = q.z;
       if (setup.truth) j["error_deg"] = error;
-      j["log_density"] = map.log_density;
-      j["summary"] = summary_json(summary, setup.filter, map_seconds);
+      j["log_density"] = std::move(out.log_density);
+      j["summary"] = std::move(out.summary);
       write_stdout(j.dump() + "\n");
     } else {
       std::string line = std::to_string(view) + "," + format17(q.w) + "," + format17(q.x) + "," + format17(q.y) + "," +
@@ -454,10 +580,13 @@ void add_fuse_command(CLI::App& app, Commands& commands) {
                   "view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1}; - = stdin")
       ->type_name("SEQUENCE.csv");
   cmd->add_option("--filter", args->filter,
-                  "smc (default): sequential Monte Carlo (II.C.2); mr: multiply & reduce (II.C.1)")
-      ->type_name("smc|mr");
+                  "smc (default): sequential Monte Carlo (II.C.2); mr: multiply & reduce (II.C.1); baselines "
+                  "(Fig. 3): raw: z_t itself; average: Markley's average of z_0..z_t (raw, average: no --model, "
+                  "rotation sequences only); histogram: the model's posterior on a rotation grid, its best "
+                  "grid rotation")
+      ->type_name("smc|mr|raw|average|histogram");
   cmd->add_option("--model", args->model,
-                  "(required) gaussian: p_G (eq. 15-17); symmetric: p_S, one component per symmetry rotation; "
+                  "(required; none with --filter raw, average) gaussian: p_G (eq. 15-17); symmetric: p_S, one component per symmetry rotation; "
                   "views: view classification (III-B)")
       ->type_name("gaussian|symmetric|views");
   cmd->add_option("--kappa", args->kappa,
@@ -475,6 +604,11 @@ void add_fuse_command(CLI::App& app, Commands& commands) {
   cmd->add_option("--nmax", args->nmax,
                   "mr only: components kept after each step, N_max (default " + std::to_string(mr.n_max) + ")")
       ->type_name("N");
+  cmd->add_option("--grid", args->grid,
+                  "histogram only: rotations G of its super-Fibonacci grid, at most 10^8 (default " +
+                      std::to_string(HistogramOptions{}.rotations) +
+                      ": spacing 2 (pi^2/G)^(1/3) rad = 3.7 deg)")
+      ->type_name("G");
   cmd->add_option("--symmetry-axis", args->symmetry_axis, "symmetric only: the object-frame axis (default 0,0,1)")
       ->type_name("X,Y,Z");
   cmd->add_option("--folds", args->folds,
@@ -491,13 +625,15 @@ void add_fuse_command(CLI::App& app, Commands& commands) {
   cmd->add_option("--truth", args->truth, "the true orientation: adds error_deg, the angle to it in degrees")
       ->type_name("W,X,Y,Z");
   cmd->add_option("--seed", args->seed,
-                  "64-bit seed (default 0) of the SMC filter and of the MAP sampling (view v uses a seed derived "
-                  "from S and v); same output on any thread count")
+                  "smc, mr: 64-bit seed (default 0) of the SMC filter and of the MAP sampling (view v uses a seed "
+                  "derived from S and v); same output on any thread count")
       ->type_name("S");
-  cmd->add_option("--threads", args->threads, "threads of the filter and the MAP search; 0 = all cores (default)")
+  cmd->add_option("--threads", args->threads,
+                  "smc, mr: threads of the filter and the MAP search; 0 = all cores (default)")
       ->type_name("T");
   cmd->add_flag("--json", args->json,
-                "JSON lines instead of CSV: view, w, x, y, z, [error_deg,] log_density and the step summary");
+                "JSON lines instead of CSV: view, w, x, y, z, [error_deg,] log_density (null for raw, average) "
+                "and the step summary");
   cmd->footer("Flags that do not apply to the chosen filter or model are errors. Lines are written (and flushed) "
               "as soon as each view is fused.");
   commands.push_back({cmd, [args] { run_fuse(*args); }});

@@ -23,6 +23,7 @@ struct PlotArgs {
   std::string y_label = "MAP error (deg)";
   bool log_y = false;
   bool no_legend = false;
+  bool legend_below = false;
   std::string width = "800", height = "500";
 };
 
@@ -56,7 +57,8 @@ Series read_csv_series(const Input& input) {
     ++line_no;
     if (line.empty()) continue;
     const auto fields = split_commas(line);
-    const std::string where = input.source + ": line " + std::to_string(line_no);
+    // FILE:LINE as every CSV reader of the library writes it.
+    const std::string where = input.source + ":" + std::to_string(line_no);
     if (columns == 0) {
       columns = fields.size();
       for (std::size_t c = 0; c < fields.size(); ++c) {
@@ -71,8 +73,8 @@ Series read_csv_series(const Input& input) {
     if (fields.size() != columns)
       throw std::invalid_argument(where + ": " + std::to_string(fields.size()) + " fields (expected " +
                                   std::to_string(columns) + ", as in the header)");
-    s.x.push_back(number_field(fields[view_col], where + ", view"));
-    s.y.push_back(number_field(fields[error_col], where + ", error_deg"));
+    s.x.push_back(number_field(fields[view_col], where + ": column \"view\""));
+    s.y.push_back(number_field(fields[error_col], where + ": column \"error_deg\""));
   }
   if (s.x.empty()) throw std::invalid_argument(input.source + ": no data lines (expected a header and at least one point)");
   return s;
@@ -105,8 +107,13 @@ void run_plot(const PlotArgs& args) {
   LinePlotOptions options;
   options.width = static_cast<int>(parse_count(args.width, "--width", kMaxImageSide));
   options.height = static_cast<int>(parse_count(args.height, "--height", kMaxImageSide));
+  if (options.width < 1 || options.height < 1)
+    throw std::invalid_argument(std::string(options.width < 1 ? "--width" : "--height") + ": 0 pixels (expected 1 to " +
+                                std::to_string(kMaxImageSide) + ")");
   options.log_y = args.log_y;
   options.legend = !args.no_legend;
+  options.legend_below = args.legend_below;
+  if (args.no_legend && args.legend_below) throw std::invalid_argument("--legend-below and --no-legend exclude each other");
   options.title = args.title;
   options.y_label = args.y_label;
   std::vector<Series> series;
@@ -167,6 +174,8 @@ void add_plot_errors_command(CLI::App& app, Commands& commands) {
   cmd->add_option("--y-label", args->y_label, "y axis label (default \"MAP error (deg)\")")->type_name("TEXT");
   cmd->add_flag("--log-y", args->log_y, "logarithmic y axis (whole decades; errors <= 0 drawn at the bottom)");
   cmd->add_flag("--no-legend", args->no_legend, "leave out the legend (many curves of one kind)");
+  cmd->add_flag("--legend-below", args->legend_below,
+                "the legend under the plot, not in its top right corner (the image grows by one row per curve)");
   cmd->add_option("--width", args->width, "image width in pixels (default 800)")->type_name("W");
   cmd->add_option("--height", args->height, "image height in pixels (default 500)")->type_name("H");
   cmd->footer("A JSON summary goes to stdout: per curve the mean and max error, and the paper's metric, the mean "

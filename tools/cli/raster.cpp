@@ -208,8 +208,10 @@ Image draw_line_plot(const std::vector<Series>& series, const LinePlotOptions& o
     }
   if (!(x_hi >= x_lo)) throw std::invalid_argument("plot: no points to draw");
   if (x_hi == x_lo) { x_lo -= 1; x_hi += 1; }
-  Image image(o.width, o.height, kWhite);
   const int cell = 8 * kText;
+  const int legend_rows_h = static_cast<int>(series.size()) * (cell + 4) + 8;
+  const bool below = o.legend && o.legend_below;
+  Image image(o.width, o.height + (below ? legend_rows_h + 8 : 0), kWhite);
   const int left = 7 * 6 * kText + cell, top = 3 * cell + 4, bottom = 3 * cell + 8, right = 24;
   const int pw = o.width - left - right, ph = o.height - top - bottom;
   if (pw < 32 || ph < 32)
@@ -262,13 +264,14 @@ Image draw_line_plot(const std::vector<Series>& series, const LinePlotOptions& o
     for (std::size_t i = 0; i + 1 < s.x.size(); ++i) draw_line(image, px(s.x[i]), py(s.y[i]), px(s.x[i + 1]), py(s.y[i + 1]), c, 2);
     for (std::size_t i = 0; i < s.x.size(); ++i) fill_rect(image, px(s.x[i]) - 2, py(s.y[i]) - 2, px(s.x[i]) + 2, py(s.y[i]) + 2, c);
   }
-  // Legend, top right: a coloured swatch and the label per series.
+  // Legend, top right (or below): a coloured swatch and the label per series.
   if (!o.legend) return image;
   int legend_w = 0;
   for (const auto& s : series) legend_w = std::max(legend_w, text_width(s.label, kText));
   legend_w += 40;
-  const int lx = left + pw - legend_w - 8, ly = top + 8;
-  const int lh = static_cast<int>(series.size()) * (cell + 4) + 8;
+  // Below: under the x label (which ends 4 px above o.height), left-aligned with the plot.
+  const int lx = below ? left : left + pw - legend_w - 8, ly = below ? o.height + 2 : top + 8;
+  const int lh = legend_rows_h;
   fill_rect(image, lx, ly, lx + legend_w, ly + lh, kWhite);
   draw_line(image, lx, ly, lx + legend_w, ly, kBlack);
   draw_line(image, lx, ly + lh, lx + legend_w, ly + lh, kBlack);

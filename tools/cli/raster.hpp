@@ -55,6 +55,9 @@ struct LinePlotOptions {
   bool log_y = false;
   /// The legend box (top right); off for many curves of one kind (Fig. 4).
   bool legend = true;
+  /// The legend under the plot instead, one row per curve, the image that much taller (the plot area
+  /// as without): for many labelled curves that reach the top right.
+  bool legend_below = false;
   int width = 800;
   int height = 500;
 };

@@ -58,11 +58,25 @@ class HistogramFilter {
   explicit HistogramFilter(const HistogramOptions& options = {});
   /// The same on a grid built once and shared (not copied: it must outlive the filter).
   explicit HistogramFilter(const QuaternionArray<double>& grid);
+  /// Copies and moves of a filter that owns its grid point at their own copy of it (the implicit ones
+  /// would keep pointing at the source's); a shared grid stays shared.
+  HistogramFilter(const HistogramFilter& other);
+  HistogramFilter(HistogramFilter&& other) noexcept;
+  HistogramFilter& operator=(const HistogramFilter& other);
+  HistogramFilter& operator=(HistogramFilter&& other) noexcept;
+  ~HistogramFilter() = default;
 
   /// log p_t(g_k) += log p(z_t | g_k) for every grid rotation; the measurement as its mixture over q.
   void step(const BinghamMixture& measurement);
   /// The grid rotation of largest log posterior (ties: lowest index); the first one before any step.
   Quaternion map_estimate() const;
+  /// Its index k in the grid.
+  std::size_t map_index() const;
+  /// The grid posterior at g_k as a density on S^3 (the measure the Bingham densities use, area
+  /// 2 pi^2): each of the N grid rotations stands for a cell of volume ~pi^2 / N on each of the two
+  /// antipodal halves of S^3, so p_t(g_k) = P_k N / (2 pi^2), P_k = exp(lp_k) / sum_j exp(lp_j)
+  /// (log-sum-exp; the uniform gives 1 / (2 pi^2)). O(N). k < grid_size().
+  double log_density(std::size_t k) const;
   std::size_t steps() const { return steps_; }
   std::size_t grid_size() const { return grid_->size(); }
   std::span<const double> log_posterior() const { return log_posterior_; }
