@@ -248,18 +248,22 @@ TEST_CASE("degenerate inputs give finite, meaningful fits") {
   }
   SUBCASE("all samples identical") {
     // 500 copies of one rotation are one distinct sample: too few for a component of its own
-    // (min_inliers), but the whole input: the fit falls back to the ML fit of the input, all weight
-    // on one Bingham at q, clamped at FitOptions::min_kappa (a collapsed posterior, not no information).
+    // (min_inliers), but the whole input: the fit falls back to the ML fit of the input, one Bingham
+    // at q clamped at FitOptions::min_kappa (a collapsed posterior, not no information) with all the
+    // weight but sample consensus' min_weight share, which stays uniform (EM may drop that share).
     QuaternionArray<double> s(500);
     for (std::size_t i = 0; i < 500; ++i) s.set(i, q);
+    const double min_weight = SampleConsensusOptions{}.min_weight;
     for (auto& fitter : both_fitters()) {
       CAPTURE(fitter->name());
       const BinghamMixture m = fitter->fit(s, 1);
       REQUIRE(finite(m));
-      REQUIRE(m.size() == 1);
+      REQUIRE(m.size() >= 1);
+      REQUIRE(m.size() <= 2);
       CHECK(angular_distance_deg(m.component(0).mode_quaternion(), q) < 1e-6);
       CHECK(m.component(0).kappa()[2] == doctest::Approx(FitOptions{}.min_kappa));
-      CHECK(m.weight(0) == 1.0);
+      CHECK(m.weight(0) >= 1 - min_weight - 1e-12);
+      if (m.size() == 2) CHECK(m.component(1).kappa().isZero(0.0));
     }
     SampleConsensusFitter consensus;
     (void)consensus.fit(s, 1);

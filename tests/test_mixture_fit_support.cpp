@@ -151,7 +151,8 @@ TEST_CASE("a posterior collapsed onto a few particles keeps its location (no uni
   // A likelihood far narrower than the prior's spread leaves the weight on a handful of particles:
   // after resampling, 3 distinct rotations 0.5 degrees apart with ~33k copies each. No component has
   // min_inliers = 4 distinct samples, but the data say where the object is: the fit must be one
-  // concentrated Bingham there, not the uniform distribution (which would restart the filter).
+  // concentrated Bingham there, not the uniform distribution (which would restart the filter); only
+  // sample consensus' min_weight share stays uniform, so that a wrong collapse can still be left.
   const Quaternion q = Quaternion(0.4, 0.2, -0.6, 0.66).normalized();
   const Quaternion near[3] = {q, (q * axis_angle(0.5 * M_PI / 180, 1, 0, 0)).normalized(),
                               (q * axis_angle(0.5 * M_PI / 180, 0, 1, 0)).normalized()};
@@ -163,7 +164,7 @@ TEST_CASE("a posterior collapsed onto a few particles keeps its location (no uni
     o.method = method;
     const BinghamMixture m = make_mixture_fitter(o)->fit(s, 3);
     REQUIRE(m.size() >= 1);
-    CHECK(uniform_weight_of(m) < 1e-12);
+    CHECK(uniform_weight_of(m) <= SampleConsensusOptions{}.min_weight + 1e-12);  // the share kept uniform
     std::size_t heaviest = 0;
     for (std::size_t i = 1; i < m.size(); ++i)
       if (m.weight(i) > m.weight(heaviest)) heaviest = i;

@@ -906,7 +906,9 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
       ++summary_.unsupported;
       // Kept in case nothing is supported: a posterior collapsed onto a few particles (a likelihood
       // far narrower than the prior's spread) is information, and uniform would discard all of it.
-      if (!heaviest_unsupported || inliers.weight > heaviest_unsupported_weight) {
+      // Only with a full-rank scatter (>= 4 distinct samples): one or two points would give K at
+      // the clamp, a needle the next SMC prior could never leave.
+      if (inliers.count >= kMinimalSubset && (!heaviest_unsupported || inliers.weight > heaviest_unsupported_weight)) {
         heaviest_unsupported = fit_bingham(inliers.scatter(), o.fit);
         heaviest_unsupported_weight = inliers.weight;
       }
@@ -926,9 +928,10 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
 
   // No supported component at all: the heaviest unsupported one stands in, or, for an input of fewer
   // distinct samples than a component needs (all copies of one particle), the ML fit of the whole
-  // input (concentrations at the fit's clamp for one distinct sample). A posterior collapsed onto a
-  // few particles (a likelihood far narrower than the prior's spread) is information; a uniform fit
-  // would forget it.
+  // input (concentrations at the fit's clamp for one distinct sample) with a min_weight share left
+  // uniform. A posterior collapsed onto a few particles (a likelihood far narrower than the prior's
+  // spread) is information, which a uniform fit would forget; the uniform share keeps some particles
+  // of the next SMC prior everywhere, so that the filter can still move away from a wrong collapse.
   if (components.empty() && heaviest_unsupported) {
     components.push_back(*heaviest_unsupported);
     component_weights.push_back(heaviest_unsupported_weight);
@@ -936,8 +939,8 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
     --summary_.unsupported;
   } else if (components.empty() && summary_.distinct_samples > 0 && summary_.distinct_samples < min_samples) {
     components.push_back(fit_bingham(samples, weights, o.fit));
-    component_weights.push_back(remaining_weight);
-    remaining_weight = 0;
+    component_weights.push_back((1 - o.min_weight) * remaining_weight);
+    remaining_weight *= o.min_weight;
   }
   summary_.converged = converged;
   summary_.components = components.size();

@@ -1,5 +1,6 @@
 #include "bmm/io/text.hpp"
 
+#include "json_error.hpp"
 #include "printable.hpp"
 
 #include <nlohmann/json.hpp>
@@ -184,7 +185,7 @@ std::string format_json(std::string_view json_text) {
     j = Json::parse(json_text);
   } catch (const nlohmann::json::exception& e) {
     // Not only parse_error: a literal beyond the double range (1e400) is an out_of_range (406).
-    throw Error(std::string("format_json: ") + e.what());
+    throw Error(std::string("format_json: ") + detail::json_error_message(e));
   }
   std::string out;
   format_value(j, 0, out);

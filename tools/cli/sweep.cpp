@@ -301,7 +301,10 @@ void run_sweep_command(const SweepArgs& args) {
     setup_error = std::current_exception();
   }
   if (const int reporter = first_failed_rank(world, setup_error != nullptr); reporter >= 0) {
-    if (!world.mpi || world.size == 1) std::rethrow_exception(setup_error);
+    if (!world.mpi || world.size == 1) {
+      finalize_world(world);  // `mpirun -n 1`: MPI_Init was called, so MPI_Finalize must be too
+      std::rethrow_exception(setup_error);
+    }
     // One message, from the lowest failing rank (usually every rank fails alike), printed before any
     // rank exits: mpirun ends the job at the first non-zero exit, and the line could be lost.
     if (world.rank == reporter) {

@@ -23,7 +23,11 @@
 //   distinct samples, n_eff = (sum_inliers w)^2 / sum_inliers w^2 (Kish), weights = multiplicities:
 //   one that is not (a heavy sample and a few neighbours) is no component — its inliers join the
 //   leftovers and the rounds go on. Leftover samples become a uniform component of their weight
-//   share. The options say where and why the constants differ from Glover's.
+//   share. Unless nothing at all is supported: then the heaviest unsupported candidate with >= 4
+//   distinct inliers becomes the component, or, for an input of fewer than 4 distinct samples (a
+//   posterior collapsed onto a few particles), the ML fit of the input with weight 1 - min_weight
+//   (the rest uniform) — information a uniform fit would forget. The options say where and why the
+//   constants differ from Glover's.
 //
 // EmFitter — expectation-maximization for a Bingham mixture with an optional uniform component:
 //     E-step  r_ic = alpha_c B_c(x_i) / sum_d alpha_d B_d(x_i)  (in log space, log-sum-exp),
@@ -86,7 +90,8 @@ struct MixtureFitSummary {
   std::size_t distinct_samples = 0;
   /// Sample consensus: rounds whose component had the weight and contrast of a component but fewer
   /// than min_inliers effective distinct samples (e.g. one particle copied by resampling); their
-  /// inliers went to the uniform component.
+  /// inliers went to the uniform component. Without the candidate promoted when nothing else is
+  /// supported (file comment).
   std::size_t unsupported = 0;
   /// Sample consensus: the weight share of those inliers (part of uniform_weight).
   double unsupported_weight = 0;
@@ -225,7 +230,8 @@ struct SampleConsensusOptions {
   /// counted as samples they pass every other test and become a component with K at the clamp
   /// (-1e5) whose peak density wins the MAP estimate (measured: 18 of 126 SMC runs on the filter
   /// sequences with p_G, kappa -60/-27, max. MAP error 70-170 deg). A component that fails this
-  /// test gives its inliers to the uniform component, and the search goes on. >= 1.
+  /// test gives its inliers to the uniform component, and the search goes on (but see the file
+  /// comment for a fit where nothing is supported). >= 1.
   std::size_t min_inliers = 4;
   /// Smallest weight share of the total a new component may take [none: 20 samples].
   /// 20 of 100k is 0.02%: Glover's loop goes on fitting components to the leftover tails and
