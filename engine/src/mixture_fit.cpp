@@ -12,8 +12,13 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -162,15 +167,17 @@ struct InputInfo {
   std::size_t duplicates = 0;  // samples equal to the one before them (exact copies, adjacent)
 };
 
-/// Also fills `block_weights` (if given) with the weight sum of each kBlock block.
 /// Per-block tallies of validate_input.
 struct InputBlock {
   std::size_t bad = 0, positive = 0, duplicates = 0;
   double weight = 0;
 };
 
+/// Also fills `block_weights` (if given) with the weight sum of each kBlock block and `prefix` (if
+/// given, n entries) with the running weight sums from each block's first sample.
 InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<const double> weights,
-                         std::vector<InputBlock>& blocks, std::vector<double>* block_weights = nullptr) {
+                         std::vector<InputBlock>& blocks, std::vector<double>* block_weights = nullptr,
+                         double* prefix = nullptr) {
   const std::size_t n = q.size();
   // The message prefix, built only when there is an error (the fit is on an allocation-free path).
   const auto f = [where] { return std::string("bmm::") + where + ": "; };
@@ -206,6 +213,7 @@ InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<
         bad += !ok;
         positive += w > 0;
         sum += ok ? w : 0.0;
+        if (prefix) prefix[i] = sum;
       }
     }
     blocks[b] = {bad, positive, duplicates, sum};
@@ -261,6 +269,9 @@ struct Blocks {
   std::span<const double> w;  // empty: all 1
   std::span<const std::size_t> count;
   std::span<const double> block_weight;  // sum of w over each block
+  /// Weighted: the running sum of w from the block's first sample (prefix[i] = w[b kBlock] + ... +
+  /// w[i], in that order; the last is block_weight[b]): the scoring draw's search needs no add chain.
+  std::span<const double> prefix;
   std::size_t total = 0;
   double weight(std::size_t i) const { return w.empty() ? 1.0 : w[i]; }
 };
@@ -268,18 +279,23 @@ struct Blocks {
 /// Owning storage for Blocks (capacity: the input's number of blocks times kBlock).
 struct BlockBuffer {
   QuaternionArray<double> q;
-  AlignedVector<double> weight;
+  AlignedVector<double> weight, prefix;
   std::vector<std::size_t> count;
   std::vector<double> block_weight;
 
   void reserve(std::size_t n_blocks, bool weighted) {
     if (q.size() < n_blocks * kBlock) q.resize(n_blocks * kBlock);
     if (weighted && weight.size() < n_blocks * kBlock) weight.resize(n_blocks * kBlock);
+    if (weighted && prefix.size() < n_blocks * kBlock) prefix.resize(n_blocks * kBlock);
     count.assign(n_blocks, 0);
     block_weight.assign(n_blocks, 0.0);
   }
   Blocks view(bool weighted, std::size_t total) const {
-    return {q.view(), weighted ? std::span<const double>(weight) : std::span<const double>(), count, block_weight,
+    return {q.view(),
+            weighted ? std::span<const double>(weight) : std::span<const double>(),
+            count,
+            block_weight,
+            weighted ? std::span<const double>(prefix) : std::span<const double>(),
             total};
   }
 };
@@ -388,6 +404,7 @@ struct SampleConsensusFitter::Workspace {
   BlockBuffer sets[2];
   std::vector<std::size_t> input_count;  // block counts of the caller's contiguous input
   std::vector<double> input_weight;      // and its block weights
+  std::vector<double> input_prefix;      // and its running weight sums per block (see Blocks)
 
   /// The round's scoring subset, its weights, its cumulative weights and source indices.
   QuaternionArray<double> scoring;
@@ -403,7 +420,7 @@ struct SampleConsensusFitter::Workspace {
 
   struct Scratch {
     std::vector<double> closeness, log_density, factor;
-    std::vector<std::uint32_t> order;
+    std::vector<std::uint32_t> order, edge;
     std::vector<std::uint8_t> bucket;
     std::vector<unsigned char> mask, previous_mask;
   };
@@ -442,6 +459,7 @@ void SampleConsensusFitter::reserve(std::size_t max_samples, bool weighted) {
   for (BlockBuffer& set : work_->sets) set.reserve(nb, weighted);  // zero-filled: pages touched
   work_->input_count.reserve(nb);
   work_->input_weight.reserve(nb);
+  if (weighted) work_->input_prefix.reserve(max_samples);
   work_->blocks.reserve(nb);
   const std::size_t m = std::min(max_samples, options_.scoring_samples);
   if (work_->scoring.size() < m) work_->scoring.resize(m);
@@ -459,6 +477,7 @@ void SampleConsensusFitter::reserve(std::size_t max_samples, bool weighted) {
     s.closeness.reserve(m);
     s.bucket.reserve(m);
     s.order.reserve(m);
+    s.edge.reserve(m);
     s.log_density.reserve(per_thread);
     s.factor.reserve(per_thread);
     s.mask.reserve(m);
@@ -515,9 +534,9 @@ std::size_t draw_scoring_subset(Work& work, const Blocks& src, double src_weight
         work.scoring_weight[j] = 1.0;
       }
     } else {
-      double base = 0;                       // weight of the blocks before b
-      std::size_t i = b * kBlock;            // current sample
-      double cumulative = src.w[i];          // base + weights of block b up to i
+      double base = 0;             // weight of the blocks before b
+      std::size_t i = b * kBlock;  // current sample: base + prefix[i] is the weight up to it
+      const double* prefix = src.prefix.data();
       for (std::size_t j = 0; j < m; ++j) {
         const double t = (static_cast<double>(j) + rng.uniform()) / static_cast<double>(m) * src_weight;
         while (base + src.block_weight[b] <= t) {
@@ -527,9 +546,23 @@ std::size_t draw_scoring_subset(Work& work, const Blocks& src, double src_weight
           base += src.block_weight[b];
           b = next;
           i = b * kBlock;
-          cumulative = base + src.w[i];
         }
-        while (cumulative <= t && i + 1 < b * kBlock + src.count[b]) cumulative += src.w[++i];
+        // The first i with base + prefix[i] > t (or the block's last). base + prefix is nondecreasing,
+        // so of 8 compares the true ones come first: their count is how far to move.
+        const std::size_t end = b * kBlock + src.count[b];
+#if defined(__AVX512F__)
+        const __m512d vbase = _mm512_set1_pd(base), vt = _mm512_set1_pd(t);
+        // The step is 8 unless this is the last group: the next load does not wait for this compare.
+        while (i + 8 < end) {
+          const __mmask8 le = _mm512_cmp_pd_mask(_mm512_add_pd(vbase, _mm512_loadu_pd(prefix + i)), vt, _CMP_LE_OQ);
+          if (le != 0xFF) {
+            i += static_cast<std::size_t>(std::popcount(static_cast<unsigned>(le)));
+            break;
+          }
+          i += 8;
+        }
+#endif
+        while (base + prefix[i] <= t && i + 1 < end) ++i;
         work.scoring_index[j] = i;
         work.scoring_weight[j] = 1.0;
       }
@@ -573,11 +606,20 @@ Bingham refine(Bingham b, const ScoringSet& S, double tau, int passes, const Fit
   scratch.previous_mask.assign(m, 2);
   for (int pass = 0; pass < passes; ++pass) {
     bingham_log_density<double>(coefficients_of(b), S.q, scratch.log_density);
+    // Plain pointers (no aliasing through the vectors): the loop vectorizes.
+    const double* l = scratch.log_density.data();
+    const double* w = S.w.data();
+    double* f = scratch.factor.data();
+    unsigned char* mask = scratch.mask.data();
+    const unsigned char* previous = scratch.previous_mask.data();
+    unsigned changed = 0;
     for (std::size_t j = 0; j < m; ++j) {
-      scratch.mask[j] = scratch.log_density[j] > tau;
-      scratch.factor[j] = scratch.mask[j] ? S.w[j] : 0.0;
+      const bool in = l[j] > tau;
+      mask[j] = in;
+      f[j] = in ? w[j] : 0.0;
+      changed |= static_cast<unsigned>(in != previous[j]);
     }
-    if (scratch.mask == scratch.previous_mask) break;
+    if (changed == 0) break;
     Moments in;
     accumulate_moments(S.q, scratch.factor.data(), in);
     // Fewer than kMinimalSubset effective distinct inliers: the refit would be the shape of a heavy
@@ -609,7 +651,9 @@ double score(const Bingham& b, const ScoringSet& S, double tau_s, Scratch& scrat
 void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const double> weights, std::uint64_t seed,
                                 BinghamMixture& out) {
   const auto start = std::chrono::steady_clock::now();
-  const InputInfo info = validate_input("SampleConsensusFitter::fit", samples, weights, work_->input_blocks, &work_->input_weight);
+  if (!weights.empty()) work_->input_prefix.resize(samples.size());
+  const InputInfo info = validate_input("SampleConsensusFitter::fit", samples, weights, work_->input_blocks,
+                                        &work_->input_weight, weights.empty() ? nullptr : work_->input_prefix.data());
   const SampleConsensusOptions& o = options_;
   Workspace& work = *work_;
   summary_ = MixtureFitSummary{};
@@ -653,7 +697,7 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
     for (std::size_t b = 0; b < packed.count.size(); ++b) {
       packed.count[b] = std::min(kBlock, k - b * kBlock);
       double sum = 0;
-      for (std::size_t i = b * kBlock; i < b * kBlock + packed.count[b]; ++i) sum += packed.weight[i];
+      for (std::size_t i = b * kBlock; i < b * kBlock + packed.count[b]; ++i) packed.prefix[i] = sum += packed.weight[i];
       packed.block_weight[b] = sum;
     }
     src = packed.view(true, k);
@@ -662,7 +706,8 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
   } else {
     work.input_count.resize(blocks_of(n_in));
     for (std::size_t b = 0; b < work.input_count.size(); ++b) work.input_count[b] = std::min(kBlock, n_in - b * kBlock);
-    src = Blocks{samples, weights, work.input_count, work.input_weight, n_in};
+    src = Blocks{samples, weights, work.input_count, work.input_weight,
+                 weighted ? std::span<const double>(work.input_prefix) : std::span<const double>(), n_in};
     summary_.distinct_samples = n_in;
   }
   const std::size_t nb = src.count.size();
@@ -722,35 +767,54 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
         }
         // The k nearest by a bucket select on sin(angle / 2) = sqrt(1 - closeness) (64 buckets):
         // count, find the bucket where the count reaches k, take everything nearer and the nearest
-        // of that bucket (closer first, then lower index). Exact, two passes, no comparison sort.
+        // of that bucket (closer first, then lower index). Exact; only the edge bucket is sorted.
         constexpr int kBuckets = 64;
-        std::array<std::uint32_t, kBuckets> histogram{};
         scratch.bucket.resize(m);
+        scratch.order.resize(m);
+        scratch.edge.resize(m);
         const std::size_t seed_source = work.scoring_index[seed_j];
-        for (std::size_t j = 0; j < m; ++j) {
-          const double d = std::sqrt(std::max(0.0, 1.0 - scratch.closeness[j]));
-          const int bucket = work.scoring_index[j] == seed_source ? kBuckets  // the seed itself
-                                                                  : std::min(kBuckets - 1, static_cast<int>(d * kBuckets));
-          scratch.bucket[j] = static_cast<std::uint8_t>(bucket);
-          if (bucket < kBuckets) ++histogram[bucket];
+        {
+          // Plain pointer loops (no aliasing through the vectors' sizes): the bucket loop vectorizes;
+          // four interleaved histograms keep repeated buckets from waiting on each other's counts.
+          const double* c = scratch.closeness.data();
+          const std::size_t* source = work.scoring_index.data();
+          std::uint8_t* bucket = scratch.bucket.data();
+          for (std::size_t j = 0; j < m; ++j) {
+            const double d = std::sqrt(std::max(0.0, 1.0 - c[j]));
+            const int nearest = std::min(kBuckets - 1, static_cast<int>(d * kBuckets));
+            bucket[j] = static_cast<std::uint8_t>(source[j] == seed_source ? kBuckets : nearest);  // the seed itself
+          }
         }
+        std::array<std::array<std::uint32_t, kBuckets + 1>, 4> counts{};
+        for (std::size_t j = 0; j < m; ++j) ++counts[j & 3][scratch.bucket[j]];
         int edge = 0;
         std::size_t below = 0;
-        while (edge < kBuckets && below + histogram[edge] < k_near) below += histogram[edge++];
-        scratch.order.clear();
-        for (std::uint32_t j = 0; j < m; ++j)
-          if (scratch.bucket[j] < edge) scratch.order.push_back(j);
+        const auto histogram = [&](int b) { return counts[0][b] + counts[1][b] + counts[2][b] + counts[3][b]; };
+        while (edge < kBuckets && below + histogram(edge) < k_near) below += histogram(edge++);
+        // One branch-free pass: the nearer samples in index order, the edge bucket's aside.
+        std::size_t n_below = 0, n_edge = 0;
+        {
+          const std::uint8_t* bucket = scratch.bucket.data();
+          std::uint32_t* order = scratch.order.data();
+          std::uint32_t* at_edge = scratch.edge.data();
+          for (std::uint32_t j = 0; j < m; ++j) {
+            order[n_below] = j;
+            n_below += bucket[j] < edge;
+            at_edge[n_edge] = j;
+            n_edge += bucket[j] == edge;
+          }
+        }
+        scratch.order.resize(n_below);
         if (edge < kBuckets) {
-          const std::size_t first = scratch.order.size();
-          for (std::uint32_t j = 0; j < m; ++j)
-            if (scratch.bucket[j] == edge) scratch.order.push_back(j);
-          const auto mid = scratch.order.begin() + static_cast<std::ptrdiff_t>(first + (k_near - below));
-          std::partial_sort(scratch.order.begin() + static_cast<std::ptrdiff_t>(first), mid, scratch.order.end(),
-                            [&](std::uint32_t i, std::uint32_t j) {
-                              return scratch.closeness[i] > scratch.closeness[j] ||
-                                     (scratch.closeness[i] == scratch.closeness[j] && i < j);
-                            });
-          scratch.order.resize(first + (k_near - below));
+          // The edge bucket's nearest, closer first (ties: lower index): a strict total order, so the
+          // result does not depend on the order in which they were collected.
+          const auto less = [&](std::uint32_t i, std::uint32_t j) {
+            return scratch.closeness[i] > scratch.closeness[j] || (scratch.closeness[i] == scratch.closeness[j] && i < j);
+          };
+          const auto e = scratch.edge.begin();
+          const auto mid = e + static_cast<std::ptrdiff_t>(k_near - below);
+          std::partial_sort(e, mid, e + static_cast<std::ptrdiff_t>(n_edge), less);
+          scratch.order.insert(scratch.order.end(), e, mid);
         }
         const std::size_t k = scratch.order.size();
         // Partial Fisher-Yates over the k nearest, skipping repeats of a drawn sample.
@@ -829,17 +893,18 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
       bingham_log_density<double>(coef, qb, std::span<double>(scratch.log_density.data(), count));
       const double* l = scratch.log_density.data();
       double* f = scratch.factor.data();
+      const double threshold = tau;  // a local: stores through f cannot change it, so the loops vectorize
       std::size_t n_in = 0;
       if (weighted) {
         const double* wi = src.w.data() + begin;
         for (std::size_t j = 0; j < count; ++j) {
-          f[j] = l[j] > tau ? wi[j] : 0.0;
-          n_in += l[j] > tau;
+          f[j] = l[j] > threshold ? wi[j] : 0.0;
+          n_in += l[j] > threshold;
         }
       } else {
         for (std::size_t j = 0; j < count; ++j) {
-          f[j] = l[j] > tau ? 1.0 : 0.0;
-          n_in += l[j] > tau;
+          f[j] = l[j] > threshold ? 1.0 : 0.0;
+          n_in += l[j] > threshold;
         }
       }
       // Outliers to the next buffer: a plain copy when the block has no inlier (blocks of other
@@ -850,6 +915,7 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
       double* oy = dst.q.y().data();
       double* oz = dst.q.z().data();
       double* wo = weighted ? dst.weight.data() : nullptr;
+      double* po = weighted ? dst.prefix.data() : nullptr;
       const double* wi = weighted ? src.w.data() + begin : nullptr;
       std::size_t k = begin;
       double outlier_weight = 0;
@@ -858,20 +924,31 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
         std::copy_n(qb.x.data(), count, ox + begin);
         std::copy_n(qb.y.data(), count, oy + begin);
         std::copy_n(qb.z.data(), count, oz + begin);
-        if (weighted) std::copy_n(wi, count, wo + begin);
+        if (weighted) {
+          std::copy_n(wi, count, wo + begin);
+          std::copy_n(src.prefix.data() + begin, count, po + begin);  // the same block: the same sums
+        }
         k = begin + count;
         outlier_weight = weighted ? src.block_weight[b] : static_cast<double>(count);
       } else if (n_in < count) {
-        for (std::size_t j = 0; j < count; ++j) {
-          const bool in = l[j] > tau;
-          ow[k] = qb.w[j], ox[k] = qb.x[j], oy[k] = qb.y[j], oz[k] = qb.z[j];
-          if (weighted) {
+        const double *iw = qb.w.data(), *ix = qb.x.data(), *iy = qb.y.data(), *iz = qb.z.data();
+        if (weighted) {
+          for (std::size_t j = 0; j < count; ++j) {
+            const bool out = !(l[j] > threshold);
+            ow[k] = iw[j], ox[k] = ix[j], oy[k] = iy[j], oz[k] = iz[j];
             wo[k] = wi[j];
-            outlier_weight += in ? 0.0 : wi[j];
+            // Adds exactly 0 for an inlier (weights are finite): no branch on the classification.
+            outlier_weight += wi[j] * static_cast<double>(out);
+            po[k] = outlier_weight;  // final once k moves on: the running sum up to this outlier
+            k += out;
           }
-          k += !in;
+        } else {
+          for (std::size_t j = 0; j < count; ++j) {
+            ow[k] = iw[j], ox[k] = ix[j], oy[k] = iy[j], oz[k] = iz[j];
+            k += !(l[j] > threshold);
+          }
+          outlier_weight = static_cast<double>(k - begin);
         }
-        if (!weighted) outlier_weight = static_cast<double>(k - begin);
       }
       dst.count[b] = k - begin;
       dst.block_weight[b] = outlier_weight;

@@ -202,6 +202,36 @@ struct SystematicCount {
   }
 };
 
+/// Stratified: T[0] = -inf, T[j + 1] = j + U_j (U_j from stream + output block), T[M' + 1] = +inf.
+/// For s_i = C_i M' / W with k = floor(s_i) in [0, M']: the strata below k - 1 lie wholly below s_i,
+/// those above k wholly above, so N(i) = (k - 1) + [T[k] < s_i] + [T[k + 1] < s_i]
+/// (T[k] = tau_{k-1}, T[k + 1] = tau_k); T[0] < s_i always, so no wrap-around.
+struct StratifiedCount {
+  const double *C, *T;
+  double inv, md;
+  std::size_t last, m;
+  std::size_t operator()(std::size_t i) const {
+    const double s = C[i] * inv;
+    const std::size_t k = static_cast<std::size_t>(std::clamp(std::floor(s), 0.0, md));
+    const std::size_t c = k + (T[k] < s) + (T[k + 1] < s) - 1;
+    return i >= last ? m : c;
+  }
+};
+
+/// Draws the stratified positions into `positions` (M' + 2 entries) and returns their count.
+StratifiedCount stratified_count(std::vector<double>& positions, std::uint64_t seed, std::uint64_t stream,
+                                 std::size_t block, const double* C, double inv, std::size_t last, std::size_t m) {
+  positions.resize(m + 2);
+  double* T = positions.data();
+  T[0] = -kInf;
+  T[m + 1] = kInf;
+  for_each_block(m, block, [&](std::size_t b, std::size_t j0, std::size_t j1) {
+    fill_uniform(seed, stream + b, std::span<double>(T + 1 + j0, j1 - j0));
+    for (std::size_t j = j0; j < j1; ++j) T[j + 1] += static_cast<double>(j);
+  });
+  return {C, T, inv, static_cast<double>(m), last, m};
+}
+
 /// Ancestors of sorted positions t_j against the prefix sums C: the first i with C_i > t_j (at most
 /// `last`), by a merge walk per output block started with a binary search.
 void ancestors_from_positions(const double* C, std::size_t last, const double* t, std::span<std::uint32_t> out,
@@ -438,27 +468,9 @@ ResamplingSummary Resampler::resample(std::span<const double> log_weights, std::
       ancestors_from_counts(SystematicCount{C, inv, u, md, last, m}, last, ancestors, block);
       break;
     }
-    case ResamplingScheme::stratified: {
-      // T[0] = -inf, T[j + 1] = j + U_j, T[M' + 1] = +inf. For s with k = floor(s) in [0, M']: the
-      // strata below k - 1 lie wholly below s, those above k wholly above, so
-      // N = (k - 1) + [T[k] < s] + [T[k + 1] < s]  (T[k] = tau_{k-1}, T[k + 1] = tau_k).
-      positions_.resize(m + 2);
-      double* T = positions_.data();
-      T[0] = -kInf;
-      T[m + 1] = kInf;
-      for_each_block(m, block, [&](std::size_t b, std::size_t j0, std::size_t j1) {
-        fill_uniform(seed, stream + b, std::span<double>(T + 1 + j0, j1 - j0));
-        for (std::size_t j = j0; j < j1; ++j) T[j + 1] += static_cast<double>(j);
-      });
-      auto N = [=](std::size_t i) -> std::size_t {
-        const double s = C[i] * inv;
-        const std::size_t k = static_cast<std::size_t>(std::clamp(std::floor(s), 0.0, md));
-        const std::size_t c = k + (T[k] < s) + (T[k + 1] < s) - 1;  // T[0] < s always: no wrap-around
-        return i >= last ? m : c;
-      };
-      ancestors_from_counts(N, last, ancestors, block);
+    case ResamplingScheme::stratified:
+      ancestors_from_counts(stratified_count(positions_, seed, stream, block, C, inv, last, m), last, ancestors, block);
       break;
-    }
     case ResamplingScheme::multinomial: {
       positions_.resize(m + 2);
       sorted_uniforms(seed, stream, m, norm.total, positions_.data(), block, block_sums_);
@@ -592,22 +604,8 @@ ResamplingSummary Resampler::offspring_counts(std::span<const double> log_weight
     double u = 0;
     fill_uniform(seed, stream, std::span<double>(&u, 1));
     counts_from_cumulative(SystematicCount{C, inv, u, md, last, m}, n, m, counts, block);
-  } else {  // stratified: the positions and N of resample()
-    positions_.resize(m + 2);
-    double* T = positions_.data();
-    T[0] = -kInf;
-    T[m + 1] = kInf;
-    for_each_block(m, block, [&](std::size_t b, std::size_t j0, std::size_t j1) {
-      fill_uniform(seed, stream + b, std::span<double>(T + 1 + j0, j1 - j0));
-      for (std::size_t j = j0; j < j1; ++j) T[j + 1] += static_cast<double>(j);
-    });
-    auto N = [=](std::size_t i) -> std::size_t {
-      const double s = C[i] * inv;
-      const std::size_t k = static_cast<std::size_t>(std::clamp(std::floor(s), 0.0, md));
-      const std::size_t c = k + (T[k] < s) + (T[k + 1] < s) - 1;
-      return i >= last ? m : c;
-    };
-    counts_from_cumulative(N, n, m, counts, block);
+  } else {
+    counts_from_cumulative(stratified_count(positions_, seed, stream, block, C, inv, last, m), n, m, counts, block);
   }
   return summary;
 }
