@@ -1,5 +1,8 @@
 #pragma once
-// Running the bmm tool as a separate process (posix_spawn) in a temporary directory, for the CLI tests.
+// Running the bmm tool as a separate process (posix_spawn) in a temporary directory, for the CLI tests,
+// and the checks every CLI test makes of a run: success (exit 0, silent stderr) or the one-line error.
+#include "bmm/kernels/quaternion.hpp"
+
 #include <doctest/doctest.h>
 
 #include <fcntl.h>
@@ -7,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -85,6 +89,74 @@ inline Run run_bmm(const TempDir& dir, const std::vector<std::string>& args, std
   r.err = slurp(err_path);
   r.out_path = stdout_path;
   return r;
+}
+
+/// "bmm arg1 arg2 ...", for test messages; arguments over 80 characters are cut (file contents, long lists).
+inline std::string command_line(const std::vector<std::string>& args) {
+  std::string s = "bmm";
+  for (const auto& a : args) s += " " + (a.size() > 80 ? a.substr(0, 80) + "..." : a);
+  return s;
+}
+
+/// A successful run: exit 0, nothing on stderr; returns stdout.
+inline std::string bmm_ok(const TempDir& dir, const std::vector<std::string>& args) {
+  const Run r = run_bmm(dir, args);
+  INFO(command_line(args), "\nstderr: ", r.err);
+  REQUIRE(r.status == 0);
+  CHECK(r.err.empty());
+  return r.out;
+}
+
+/// True if `text` is one printable line: no control bytes but the final '\n', no bytes >= 0x7f.
+inline bool printable_line(const std::string& text) {
+  for (std::size_t i = 0; i + 1 < text.size(); ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c < 0x20 || c >= 0x7f) return false;
+  }
+  return !text.empty() && text.back() == '\n';
+}
+
+/// A failed run: exit 2, nothing on stdout (no partial result), and on stderr exactly one short printable
+/// line that starts with `prefix` ("bmm", or a command's "bmm fuse: error: "), says ": error: " and
+/// contains every one of `words`. Short: a clear line, not a dump of the input (a binary or huge file).
+/// stdout goes to `stdout_path` if given (e.g. /dev/full, where a failed write is the error).
+inline Run check_fails(const TempDir& dir, const std::vector<std::string>& args, const std::string& prefix,
+                       const std::vector<std::string>& words, const std::string& stdout_path = "") {
+  const Run r = run_bmm(dir, args, stdout_path);
+  INFO(command_line(args), "\nstdout (", r.out.size(), " bytes): ", r.out.substr(0, 200),
+       "\nstderr: ", r.err.substr(0, 600));
+  CHECK(r.status == 2);
+  CHECK(r.out.empty());
+  CHECK(r.err.rfind(prefix, 0) == 0);
+  CHECK(r.err.find(": error: ") != std::string::npos);
+  REQUIRE(!r.err.empty());
+  CHECK(r.err.back() == '\n');
+  CHECK(r.err.find('\n') == r.err.size() - 1);  // exactly one line
+  CHECK(printable_line(r.err));
+  CHECK(r.err.size() <= 600);
+  for (const auto& w : words) CHECK_MESSAGE(r.err.find(w) != std::string::npos, "expected '" << w << "'");
+  return r;
+}
+
+/// The fields of `text` between separators `sep` (a trailing separator ends the last field).
+inline std::vector<std::string> split(const std::string& text, char sep) {
+  std::vector<std::string> parts;
+  std::string part;
+  std::istringstream in(text);
+  while (std::getline(in, part, sep)) parts.push_back(part);
+  return parts;
+}
+
+/// A double with all 17 significant digits: the tool reads back the same bits.
+inline std::string format17(double v) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.17g", v);
+  return buffer;
+}
+
+/// A quaternion as a command-line value "w,x,y,z" (e.g. --truth), every digit kept.
+inline std::string quaternion_arg(const bmm::Quaternion& q) {
+  return format17(q.w) + "," + format17(q.x) + "," + format17(q.y) + "," + format17(q.z);
 }
 
 }  // namespace bmm::test

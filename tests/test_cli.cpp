@@ -9,27 +9,19 @@
 #include "bmm/kernels/normalizer.hpp"
 #include "bmm/models/bingham.hpp"
 
-#include <doctest/doctest.h>
 #include "cli_process.hpp"
-#include <nlohmann/json.hpp>
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
+#include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
 
 #include <Eigen/Eigenvalues>
 
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <numbers>
 #include <sstream>
 #include <string>
 #include <vector>
-
-extern char** environ;
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -38,41 +30,15 @@ namespace {
 
 const double kTwoPi2 = 2 * std::numbers::pi * std::numbers::pi;  // F(0) = area of S^3
 
+using bmm::test::bmm_ok;
+using bmm::test::check_fails;
 using bmm::test::Run;
-using bmm::test::TempDir;
 using bmm::test::run_bmm;
 using bmm::test::slurp;
-
-
-std::string command_line(const std::vector<std::string>& args) {
-  std::string s = "bmm";
-  for (const auto& a : args) s += " " + a;
-  return s;
-}
+using bmm::test::TempDir;
 
 // A successful run: exit 0, nothing on stderr; returns stdout parsed as JSON.
-json bmm_json(const TempDir& dir, const std::vector<std::string>& args) {
-  const Run r = run_bmm(dir, args);
-  INFO(command_line(args), "\nstderr: ", r.err);
-  REQUIRE(r.status == 0);
-  CHECK(r.err.empty());
-  return json::parse(r.out);
-}
-
-// A failed run: exit 2, no stdout, one stderr line "bmm[ cmd]: error: ..." containing `words`.
-void check_fails(const TempDir& dir, const std::vector<std::string>& args, std::initializer_list<const char*> words,
-                 const std::string& stdout_path = "") {
-  const Run r = run_bmm(dir, args, stdout_path);
-  INFO(command_line(args), "\nstdout: ", r.out, "\nstderr: ", r.err);
-  CHECK(r.status == 2);
-  CHECK(r.out.empty());
-  CHECK(r.err.rfind("bmm", 0) == 0);
-  CHECK(r.err.find(": error: ") != std::string::npos);
-  REQUIRE(!r.err.empty());
-  CHECK(r.err.back() == '\n');
-  CHECK(r.err.find('\n') == r.err.size() - 1);  // exactly one line
-  for (const char* w : words) CHECK_MESSAGE(r.err.find(w) != std::string::npos, "expected '" << std::string(w) << "'");
-}
+json bmm_json(const TempDir& dir, const std::vector<std::string>& args) { return json::parse(bmm_ok(dir, args)); }
 
 Eigen::Vector3d vec3(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
 
@@ -359,35 +325,35 @@ TEST_CASE("bad input: exit 2, nothing on stdout, one line on stderr naming the p
   const std::string bad_cell = dir.write("cells.csv", "w,x,y,z\n1,0,0,0\n1,0,abc,0\n");
   const std::string missing = dir.file("missing.json");
 
-  check_fails(dir, {"normconst", "--kappa", "0,0,0", "--bogus"}, {"bmm normconst: error: ", "--bogus"});
-  check_fails(dir, {"--bogus"}, {"bmm: error: ", "--bogus"});
-  check_fails(dir, {"frobnicate"}, {"bmm: error: ", "unknown subcommand 'frobnicate'"});
-  check_fails(dir, {}, {"bmm: error: ", "subcommand is required"});
-  check_fails(dir, {"normconst", "--kappa", "1,x,3"}, {"--kappa", "'x' is not a number"});
-  check_fails(dir, {"normconst", "--kappa", "-1,-2"}, {"--kappa", "expected 3", "got 2"});
-  check_fails(dir, {"normconst", "--kappa", "-1,-2,-3,-4"}, {"--kappa", "expected 3", "got 4"});
-  check_fails(dir, {"normconst", "--kappa", "-1,-2,nan"}, {"--kappa", "not finite"});
-  check_fails(dir, {"normconst", "--kappa", "-1,-2,1"}, {"bmm normconst: error: ", "<= 0"});
-  check_fails(dir, {"normconst"}, {"--kappa is required"});
-  check_fails(dir, {"sample", B, "-n", "1x"}, {"bmm sample: error: ", "-n", "'1x'"});
-  check_fails(dir, {"sample", B, "-n", "-5"}, {"-n", "'-5'"});
-  check_fails(dir, {"sample", B, "-n", "10", "--seed", "1.5"}, {"--seed", "'1.5'"});
-  check_fails(dir, {"sample", B, "-n", "10", "--method", "gibbs"}, {"--method", "'gibbs'"});
-  check_fails(dir, {"sample", B, "-n", "10", "--burn-in", "5"}, {"--burn-in", "mh"});
-  check_fails(dir, {"sample", B}, {"-n is required"});
-  check_fails(dir, {"sample", missing, "-n", "10"}, {"missing.json", "cannot open"});
-  check_fails(dir, {"entropy", malformed}, {"bmm entropy: error: ", "malformed.json", "parse error at line 2"});
-  check_fails(dir, {"entropy", positive}, {"positive.json", "<= 0"});
-  check_fails(dir, {"kl", B, skew}, {"bmm kl: error: ", "skew.json", "orthonormal"});
-  check_fails(dir, {"product", B}, {"B.json is required"});
-  check_fails(dir, {"product", B, dir.path.string()}, {"is a directory"});
-  check_fails(dir, {"kl", "-", "-"}, {"standard input"});
-  check_fails(dir, {"fit", bad_cell}, {"bmm fit: error: ", "cells.csv:3: column \"y\": 'abc' is not a number"});
-  check_fails(dir, {"fit"}, {"exactly one"});
-  check_fails(dir, {"fit", bad_cell, "--moments", "0.1,0.2,0.3,0.4"}, {"exactly one"});
-  check_fails(dir, {"fit", "--moments", "0.1,0.2,0.3,0.5"}, {"--moments", "sum to 1"});
-  check_fails(dir, {"fit", "--moments", "0.1,0.2,x,0.4"}, {"--moments", "'x'"});
+  check_fails(dir, {"normconst", "--kappa", "0,0,0", "--bogus"}, "bmm normconst: error: ", {"--bogus"});
+  check_fails(dir, {"--bogus"}, "bmm: error: ", {"--bogus"});
+  check_fails(dir, {"frobnicate"}, "bmm: error: ", {"unknown subcommand 'frobnicate'"});
+  check_fails(dir, {}, "bmm: error: ", {"subcommand is required"});
+  check_fails(dir, {"normconst", "--kappa", "1,x,3"}, "bmm", {"--kappa", "'x' is not a number"});
+  check_fails(dir, {"normconst", "--kappa", "-1,-2"}, "bmm", {"--kappa", "expected 3", "got 2"});
+  check_fails(dir, {"normconst", "--kappa", "-1,-2,-3,-4"}, "bmm", {"--kappa", "expected 3", "got 4"});
+  check_fails(dir, {"normconst", "--kappa", "-1,-2,nan"}, "bmm", {"--kappa", "not finite"});
+  check_fails(dir, {"normconst", "--kappa", "-1,-2,1"}, "bmm normconst: error: ", {"<= 0"});
+  check_fails(dir, {"normconst"}, "bmm", {"--kappa is required"});
+  check_fails(dir, {"sample", B, "-n", "1x"}, "bmm sample: error: ", {"-n", "'1x'"});
+  check_fails(dir, {"sample", B, "-n", "-5"}, "bmm", {"-n", "'-5'"});
+  check_fails(dir, {"sample", B, "-n", "10", "--seed", "1.5"}, "bmm", {"--seed", "'1.5'"});
+  check_fails(dir, {"sample", B, "-n", "10", "--method", "gibbs"}, "bmm", {"--method", "'gibbs'"});
+  check_fails(dir, {"sample", B, "-n", "10", "--burn-in", "5"}, "bmm", {"--burn-in", "mh"});
+  check_fails(dir, {"sample", B}, "bmm", {"-n is required"});
+  check_fails(dir, {"sample", missing, "-n", "10"}, "bmm", {"missing.json", "cannot open"});
+  check_fails(dir, {"entropy", malformed}, "bmm entropy: error: ", {"malformed.json", "parse error at line 2"});
+  check_fails(dir, {"entropy", positive}, "bmm", {"positive.json", "<= 0"});
+  check_fails(dir, {"kl", B, skew}, "bmm kl: error: ", {"skew.json", "orthonormal"});
+  check_fails(dir, {"product", B}, "bmm", {"B.json is required"});
+  check_fails(dir, {"product", B, dir.path.string()}, "bmm", {"is a directory"});
+  check_fails(dir, {"kl", "-", "-"}, "bmm", {"standard input"});
+  check_fails(dir, {"fit", bad_cell}, "bmm fit: error: ", {"cells.csv:3: column \"y\": 'abc' is not a number"});
+  check_fails(dir, {"fit"}, "bmm", {"exactly one"});
+  check_fails(dir, {"fit", bad_cell, "--moments", "0.1,0.2,0.3,0.4"}, "bmm", {"exactly one"});
+  check_fails(dir, {"fit", "--moments", "0.1,0.2,0.3,0.5"}, "bmm", {"--moments", "sum to 1"});
+  check_fails(dir, {"fit", "--moments", "0.1,0.2,x,0.4"}, "bmm", {"--moments", "'x'"});
   // A write error on stdout (a full disk) is an error too.
-  check_fails(dir, {"normconst", "--kappa", "0,0,0"}, {"cannot write"}, "/dev/full");
-  check_fails(dir, {"sample", B, "-n", "50000"}, {"cannot write"}, "/dev/full");
+  check_fails(dir, {"normconst", "--kappa", "0,0,0"}, "bmm", {"cannot write"}, "/dev/full");
+  check_fails(dir, {"sample", B, "-n", "50000"}, "bmm", {"cannot write"}, "/dev/full");
 }

@@ -23,9 +23,9 @@
 
 namespace {
 
-using bmm::test::Run;
+using bmm::test::check_fails;
+using bmm::test::command_line;
 using bmm::test::TempDir;
-using bmm::test::run_bmm;
 
 struct Case {
   std::vector<std::string> args;                               // "@name" = the path of file `name`
@@ -42,21 +42,8 @@ const std::string kGoodViews = "view,cam_w,cam_x,cam_y,cam_z,p_0,p_1\n0,1,0,0,0,
 // Bytes of no text format: NUL, control characters, invalid UTF-8, an ELF-like start.
 const std::string kBinary = std::string("\x7f" "ELF\x02\x01\x01\0\0\0\x1b[2J\xff\xfe\x80\x01,\x02\n\x03\0\x04", 24);
 
-std::string command_line(const std::vector<std::string>& args) {
-  std::string s = "bmm";
-  for (const auto& a : args) s += " " + (a.size() > 80 ? a.substr(0, 80) + "..." : a);
-  return s;
-}
-
-// True if `text` is one printable line: no control bytes but the final '\n', no bytes >= 0x80.
-bool printable_line(const std::string& text) {
-  for (std::size_t i = 0; i + 1 < text.size(); ++i) {
-    const auto c = static_cast<unsigned char>(text[i]);
-    if (c < 0x20 || c >= 0x7f) return false;
-  }
-  return !text.empty() && text.back() == '\n';
-}
-
+// Every case: exit 2, empty stdout, one short printable error line with the words (check_fails), and
+// no output left behind.
 void check_case(const Case& c) {
   TempDir dir;
   for (const auto& [name, content] : c.files) {
@@ -65,17 +52,8 @@ void check_case(const Case& c) {
   }
   std::vector<std::string> args;
   for (const auto& a : c.args) args.push_back(a.size() > 1 && a[0] == '@' ? dir.file(a.substr(1)) : a);
-  const Run r = run_bmm(dir, args);
-  INFO(command_line(c.args), "\nstdout (", r.out.size(), " bytes): ", r.out.substr(0, 200),
-       "\nstderr: ", r.err.substr(0, 600));
-  CHECK(r.status == 2);
-  CHECK(r.out.empty());
-  CHECK(r.err.rfind("bmm", 0) == 0);
-  CHECK(r.err.find(": error: ") != std::string::npos);
-  CHECK(r.err.find('\n') == r.err.size() - 1);  // exactly one line
-  CHECK(printable_line(r.err));
-  CHECK(r.err.size() <= 600);  // a clear line, not a dump of the input
-  for (const auto& w : c.words) CHECK_MESSAGE(r.err.find(w) != std::string::npos, "expected '" << w << "'");
+  check_fails(dir, args, "bmm", c.words);
+  INFO(command_line(c.args));
   for (const auto& f : c.must_not_exist)
     CHECK_MESSAGE(!std::filesystem::exists(dir.path / f), "partial output left behind: " << f);
 }

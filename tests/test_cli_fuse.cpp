@@ -15,135 +15,32 @@
 #include "bmm/models/sampling.hpp"
 #include "test_support.hpp"
 
-#include <doctest/doctest.h>
 #include "cli_process.hpp"
-#include <nlohmann/json.hpp>
+#include "fuse_output.hpp"
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
+#include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <numbers>
 #include <random>
 #include <sstream>
 #include <string>
 #include <vector>
 
-extern char** environ;
-
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-using bmm::test::Run;
-using bmm::test::TempDir;
-using bmm::test::run_bmm;
-using bmm::test::slurp;
+using namespace bmm::test;  // run_bmm, check_fails, parse_csv, ... (cli_process.hpp, fuse_output.hpp)
 
-
-std::string command_line(const std::vector<std::string>& args) {
-  std::string s = "bmm";
-  for (const auto& a : args) s += " " + a;
-  return s;
-}
-
-// A successful run: exit 0, nothing on stderr; returns stdout.
-std::string bmm_ok(const TempDir& dir, const std::vector<std::string>& args) {
-  const Run r = run_bmm(dir, args);
-  INFO(command_line(args), "\nstderr: ", r.err);
-  REQUIRE(r.status == 0);
-  CHECK(r.err.empty());
-  return r.out;
-}
-
-// A failed run before fusing: exit 2, nothing on stdout, one stderr line "bmm fuse: error: ..."
-// containing `words`.
-void check_fails(const TempDir& dir, const std::vector<std::string>& args, std::initializer_list<const char*> words) {
-  const Run r = run_bmm(dir, args);
-  INFO(command_line(args), "\nstdout: ", r.out, "\nstderr: ", r.err);
-  CHECK(r.status == 2);
-  CHECK(r.out.empty());
-  CHECK(r.err.rfind("bmm fuse: error: ", 0) == 0);
-  REQUIRE(!r.err.empty());
-  CHECK(r.err.back() == '\n');
-  CHECK(r.err.find('\n') == r.err.size() - 1);  // exactly one line
-  for (const char* w : words) CHECK_MESSAGE(r.err.find(w) != std::string::npos, "expected '" << std::string(w) << "'");
-}
-
-std::vector<std::string> split(const std::string& text, char sep) {
-  std::vector<std::string> parts;
-  std::string part;
-  std::istringstream in(text);
-  while (std::getline(in, part, sep)) parts.push_back(part);
-  return parts;
-}
-
-std::string format17(double v) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.17g", v);
-  return buffer;
-}
-std::string quaternion_arg(const bmm::Quaternion& q) {
-  return format17(q.w) + "," + format17(q.x) + "," + format17(q.y) + "," + format17(q.z);
-}
-
-// Angle in degrees between two rotations of unit quaternions, independent of the library's formula:
-// 2 acos(|p . q|), computed as 4 asin(|p - s q| / 2) with s = sign(p . q) (accurate for small angles,
-// where acos loses half of the digits).
-double angle_deg(const bmm::Quaternion& p, const bmm::Quaternion& q) {
-  const double s = p.dot(q) < 0 ? -1.0 : 1.0;
-  const double chord = (p.wxyz() - s * q.wxyz()).norm();
-  return 4 * std::asin(std::min(1.0, chord / 2)) * 180 / std::numbers::pi;
-}
-
-// --- output parsing ------------------------------------------------------------------------------------
-
-struct Estimate {
-  std::uint64_t view = 0;
-  bmm::Quaternion q;
-  double error_deg = -1;
-};
-
-// The CSV output: header, then one complete line per view.
-std::vector<Estimate> parse_csv(const std::string& out, bool with_error) {
-  REQUIRE(!out.empty());
-  REQUIRE(out.back() == '\n');
-  const std::vector<std::string> lines = split(out, '\n');
-  REQUIRE(!lines.empty());
-  CHECK(lines[0] == (with_error ? "view,w,x,y,z,error_deg" : "view,w,x,y,z"));
-  std::vector<Estimate> estimates;
-  for (std::size_t i = 1; i < lines.size(); ++i) {
-    const std::vector<std::string> f = split(lines[i], ',');
-    REQUIRE(f.size() == (with_error ? 6u : 5u));
-    Estimate e;
-    e.view = std::stoull(f[0]);
-    e.q = {std::stod(f[1]), std::stod(f[2]), std::stod(f[3]), std::stod(f[4])};
-    if (with_error) e.error_deg = std::stod(f[5]);
-    estimates.push_back(e);
-  }
-  return estimates;
-}
-
-// Every estimate a unit quaternion whose printed error is its angle to the truth.
-void check_estimates(const std::vector<Estimate>& estimates, const std::vector<std::uint64_t>& views,
-                     const bmm::Quaternion& truth) {
-  REQUIRE(estimates.size() == views.size());
-  for (std::size_t i = 0; i < estimates.size(); ++i) {
-    CHECK(estimates[i].view == views[i]);
-    CHECK(std::abs(estimates[i].q.norm() - 1) < 1e-12);
-    CHECK(estimates[i].error_deg >= 0);
-    CHECK(estimates[i].error_deg <= 180);
-    CHECK(std::abs(estimates[i].error_deg - angle_deg(estimates[i].q, truth)) < 1e-6);
-  }
-}
+// Every error of fuse before fusing starts so.
+const std::string kFuseError = "bmm fuse: error: ";
 
 double mean_error_last(const std::vector<Estimate>& estimates, std::size_t last) {
   REQUIRE(estimates.size() >= last);
@@ -276,11 +173,7 @@ TEST_CASE("fuse --json: one object per view with the MAP and the step summary") 
     INFO(command_line(args));
     const std::vector<Estimate> csv = parse_csv(bmm_ok(dir, args), true);
     args.push_back("--json");
-    const std::string out = bmm_ok(dir, args);
-    REQUIRE(!out.empty());
-    REQUIRE(out.back() == '\n');
-    const std::vector<std::string> lines = split(out, '\n');
-    REQUIRE(lines.size() == kViews);
+    const std::vector<std::string> lines = json_lines(bmm_ok(dir, args), kViews);
     std::size_t previous_components = 1;  // the uniform first prior
     for (std::size_t i = 0; i < lines.size(); ++i) {
       const json j = json::parse(lines[i]);
@@ -465,42 +358,51 @@ TEST_CASE("fuse: bad input exits 2 with one line naming the problem") {
   const std::string malformed = dir.write("malformed.csv", "view,w,x,y,z\n0,1,0,0,0\n1,1,0,abc,0\n2,1,0,0,0\n");
   const std::string g = "gaussian";
 
-  check_fails(dir, {"fuse", seq, "--model", g, "--bogus"}, {"--bogus"});
-  check_fails(dir, {"fuse", seq}, {"--model is required"});
-  check_fails(dir, {"fuse", "--model", g}, {"SEQUENCE.csv", "required"});
-  check_fails(dir, {"fuse", seq, "--model", "kalman"}, {"--model", "'kalman'"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--filter", "pf"}, {"--filter", "'pf'"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--alpha", "0.9,0.05,0.05"}, {"--alpha", "expected 2", "got 3"});
-  check_fails(dir, {"fuse", seq, "--model", "symmetric", "--alpha", "0.9,0.1"}, {"--alpha", "expected 5", "got 2"});
-  check_fails(dir, {"fuse", seq, "--model", "symmetric", "--folds", "2", "--alpha", "0.5,0.2,0.2,0.1"},
+  check_fails(dir, {"fuse", seq, "--model", g, "--bogus"}, kFuseError, {"--bogus"});
+  check_fails(dir, {"fuse", seq}, kFuseError, {"--model is required"});
+  check_fails(dir, {"fuse", "--model", g}, kFuseError, {"SEQUENCE.csv", "required"});
+  check_fails(dir, {"fuse", seq, "--model", "kalman"}, kFuseError, {"--model", "'kalman'"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--filter", "pf"}, kFuseError, {"--filter", "'pf'"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--alpha", "0.9,0.05,0.05"}, kFuseError,
+              {"--alpha", "expected 2", "got 3"});
+  check_fails(dir, {"fuse", seq, "--model", "symmetric", "--alpha", "0.9,0.1"}, kFuseError,
+              {"--alpha", "expected 5", "got 2"});
+  check_fails(dir, {"fuse", seq, "--model", "symmetric", "--folds", "2", "--alpha", "0.5,0.2,0.2,0.1"}, kFuseError,
               {"--alpha", "expected 3", "got 4"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--alpha", "0.9,0.2"}, {"--alpha", "sum to 1.1"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--alpha", "1.1,-0.1"}, {"--alpha", "item 2", "negative"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--alpha", "0.9,x"}, {"--alpha", "'x' is not a number"});
-  check_fails(dir, {"fuse", views3, "--model", "views"}, {"--directions", "required"});
-  check_fails(dir, {"fuse", views2, "--model", "views", "--directions", dirs}, {"2 class probabilities", "3 directions"});
-  check_fails(dir, {"fuse", views3, "--model", "views", "--directions", dirs, "--alpha", "1"}, {"--alpha", "views"});
-  check_fails(dir, {"fuse", views3, "--model", "views", "--directions", dirs, "--kappa", "-60"}, {"--kappa", "--view-kappa"});
-  check_fails(dir, {"fuse", malformed, "--model", g}, {"malformed.csv:3", "column \"y\"", "'abc'"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--filter", "mr", "--particles", "100"}, {"--particles", "smc"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--nmax", "5"}, {"--nmax", "mr"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--directions", dirs}, {"--directions", "views"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--view-kappa", "-27"}, {"--view-kappa", "views"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--folds", "4"}, {"--folds", "symmetric"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--symmetry-axis", "0,0,1"}, {"--symmetry-axis", "symmetric"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--kappa", "0"}, {"--kappa", "< 0"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--kappa", "-6x"}, {"--kappa", "'-6x'"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--truth", "1,0,0"}, {"--truth", "expected 4"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--truth", "1,0,0,1"}, {"--truth", "norm"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--seed", "-1"}, {"--seed"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--threads", "1.5"}, {"--threads"});
-  check_fails(dir, {"fuse", seq, "--model", g, "--particles", "0"}, {"--particles", ">= 1"});
-  check_fails(dir, {"fuse", seq, "--model", "symmetric", "--symmetry-axis", "0,0,0"}, {"--symmetry-axis", "zero"});
-  check_fails(dir, {"fuse", seq, "--model", "symmetric", "--folds", "0"}, {"--folds", ">= 1"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--alpha", "0.9,0.2"}, kFuseError, {"--alpha", "sum to 1.1"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--alpha", "1.1,-0.1"}, kFuseError, {"--alpha", "item 2", "negative"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--alpha", "0.9,x"}, kFuseError, {"--alpha", "'x' is not a number"});
+  check_fails(dir, {"fuse", views3, "--model", "views"}, kFuseError, {"--directions", "required"});
+  check_fails(dir, {"fuse", views2, "--model", "views", "--directions", dirs}, kFuseError,
+              {"2 class probabilities", "3 directions"});
+  check_fails(dir, {"fuse", views3, "--model", "views", "--directions", dirs, "--alpha", "1"}, kFuseError,
+              {"--alpha", "views"});
+  check_fails(dir, {"fuse", views3, "--model", "views", "--directions", dirs, "--kappa", "-60"}, kFuseError,
+              {"--kappa", "--view-kappa"});
+  check_fails(dir, {"fuse", malformed, "--model", g}, kFuseError, {"malformed.csv:3", "column \"y\"", "'abc'"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--filter", "mr", "--particles", "100"}, kFuseError,
+              {"--particles", "smc"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--nmax", "5"}, kFuseError, {"--nmax", "mr"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--directions", dirs}, kFuseError, {"--directions", "views"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--view-kappa", "-27"}, kFuseError, {"--view-kappa", "views"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--folds", "4"}, kFuseError, {"--folds", "symmetric"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--symmetry-axis", "0,0,1"}, kFuseError,
+              {"--symmetry-axis", "symmetric"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--kappa", "0"}, kFuseError, {"--kappa", "< 0"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--kappa", "-6x"}, kFuseError, {"--kappa", "'-6x'"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--truth", "1,0,0"}, kFuseError, {"--truth", "expected 4"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--truth", "1,0,0,1"}, kFuseError, {"--truth", "norm"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--seed", "-1"}, kFuseError, {"--seed"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--threads", "1.5"}, kFuseError, {"--threads"});
+  check_fails(dir, {"fuse", seq, "--model", g, "--particles", "0"}, kFuseError, {"--particles", ">= 1"});
+  check_fails(dir, {"fuse", seq, "--model", "symmetric", "--symmetry-axis", "0,0,0"}, kFuseError,
+              {"--symmetry-axis", "zero"});
+  check_fails(dir, {"fuse", seq, "--model", "symmetric", "--folds", "0"}, kFuseError, {"--folds", ">= 1"});
   // The wrong sequence format for the model, with a hint.
-  check_fails(dir, {"fuse", views3, "--model", g}, {"views3.csv:1", "header", "--model views"});
-  check_fails(dir, {"fuse", seq, "--model", "views", "--directions", dirs}, {"seq.csv:1", "header", "--model gaussian"});
-  check_fails(dir, {"fuse", dir.file("missing.csv"), "--model", g}, {"missing.csv", "cannot open"});
+  check_fails(dir, {"fuse", views3, "--model", g}, kFuseError, {"views3.csv:1", "header", "--model views"});
+  check_fails(dir, {"fuse", seq, "--model", "views", "--directions", dirs}, kFuseError,
+              {"seq.csv:1", "header", "--model gaussian"});
+  check_fails(dir, {"fuse", dir.file("missing.csv"), "--model", g}, kFuseError, {"missing.csv", "cannot open"});
 
   // A failed write is reported, not lost.
   const Run full = run_bmm(dir, {"fuse", seq, "--model", g, "--filter", "mr", "--nmax", "1"}, "/dev/full");

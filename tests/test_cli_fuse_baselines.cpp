@@ -21,17 +21,17 @@
 #include "bmm/models/sampling.hpp"
 #include "test_support.hpp"
 
-#include <doctest/doctest.h>
 #include "cli_process.hpp"
+#include "fuse_output.hpp"
+
+#include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <numbers>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -40,102 +40,14 @@ using nlohmann::json;
 
 namespace {
 
-using bmm::test::Run;
-using bmm::test::TempDir;
-using bmm::test::run_bmm;
+using namespace bmm::test;  // run_bmm, check_fails, parse_csv, ... (cli_process.hpp, fuse_output.hpp)
 
-std::string command_line(const std::vector<std::string>& args) {
-  std::string s = "bmm";
-  for (const auto& a : args) s += " " + a;
-  return s;
-}
-
-// A successful run: exit 0, nothing on stderr; returns stdout.
-std::string bmm_ok(const TempDir& dir, const std::vector<std::string>& args) {
-  const Run r = run_bmm(dir, args);
-  INFO(command_line(args), "\nstderr: ", r.err);
-  REQUIRE(r.status == 0);
-  CHECK(r.err.empty());
-  return r.out;
-}
-
-// A failed run before fusing: exit 2, nothing on stdout, one stderr line "bmm fuse: error: ..." with `words`.
-void check_fails(const TempDir& dir, const std::vector<std::string>& args, std::initializer_list<const char*> words) {
-  const Run r = run_bmm(dir, args);
-  INFO(command_line(args), "\nstdout: ", r.out, "\nstderr: ", r.err);
-  CHECK(r.status == 2);
-  CHECK(r.out.empty());
-  CHECK(r.err.rfind("bmm fuse: error: ", 0) == 0);
-  REQUIRE(!r.err.empty());
-  CHECK(r.err.find('\n') == r.err.size() - 1);  // exactly one line
-  for (const char* w : words) CHECK_MESSAGE(r.err.find(w) != std::string::npos, "expected '" << std::string(w) << "'");
-}
-
-std::vector<std::string> split(const std::string& text, char sep) {
-  std::vector<std::string> parts;
-  std::string part;
-  std::istringstream in(text);
-  while (std::getline(in, part, sep)) parts.push_back(part);
-  return parts;
-}
-
-std::string format17(double v) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.17g", v);
-  return buffer;
-}
-std::string quaternion_arg(const bmm::Quaternion& q) {
-  return format17(q.w) + "," + format17(q.x) + "," + format17(q.y) + "," + format17(q.z);
-}
-
-// The rotation angle between two unit quaternions in degrees, 4 asin(|p - s q| / 2), s = sign(p . q).
-double angle_deg(const bmm::Quaternion& p, const bmm::Quaternion& q) {
-  const double s = p.dot(q) < 0 ? -1.0 : 1.0;
-  const double chord = (p.wxyz() - s * q.wxyz()).norm();
-  return 4 * std::asin(std::min(1.0, chord / 2)) * 180 / std::numbers::pi;
-}
+// Every error of fuse before fusing starts so.
+const std::string kFuseError = "bmm fuse: error: ";
 
 // The grid spacing of G rotations, 2 (pi^2 / G)^(1/3) rad, in degrees (baselines.hpp).
 double grid_spacing_deg(std::size_t G) {
   return 2 * std::cbrt(std::numbers::pi * std::numbers::pi / static_cast<double>(G)) * 180 / std::numbers::pi;
-}
-
-struct Estimate {
-  std::uint64_t view = 0;
-  bmm::Quaternion q;
-  double error_deg = -1;
-};
-
-// The CSV output: header, then one complete line per view.
-std::vector<Estimate> parse_csv(const std::string& out, bool with_error) {
-  REQUIRE(!out.empty());
-  REQUIRE(out.back() == '\n');
-  const std::vector<std::string> lines = split(out, '\n');
-  CHECK(lines[0] == (with_error ? "view,w,x,y,z,error_deg" : "view,w,x,y,z"));
-  std::vector<Estimate> estimates;
-  for (std::size_t i = 1; i < lines.size(); ++i) {
-    const std::vector<std::string> f = split(lines[i], ',');
-    REQUIRE(f.size() == (with_error ? 6u : 5u));
-    Estimate e;
-    e.view = std::stoull(f[0]);
-    e.q = {std::stod(f[1]), std::stod(f[2]), std::stod(f[3]), std::stod(f[4])};
-    if (with_error) e.error_deg = std::stod(f[5]);
-    estimates.push_back(e);
-  }
-  return estimates;
-}
-
-// Views as in the sequence, unit quaternions, the printed error their angle to the truth.
-void check_estimates(const std::vector<Estimate>& estimates, const std::vector<std::uint64_t>& views,
-                     const bmm::Quaternion& truth) {
-  REQUIRE(estimates.size() == views.size());
-  for (std::size_t i = 0; i < estimates.size(); ++i) {
-    CHECK(estimates[i].view == views[i]);
-    CHECK(std::abs(estimates[i].q.norm() - 1) < 1e-12);
-    CHECK(estimates[i].error_deg >= 0);
-    CHECK(estimates[i].error_deg <= 180);
-    CHECK(std::abs(estimates[i].error_deg - angle_deg(estimates[i].q, truth)) < 1e-6);
-  }
 }
 
 const bmm::Quaternion& truth_orientation() {
@@ -252,11 +164,7 @@ TEST_CASE("fuse --json with the baselines: the same estimates, the filters' keys
     const bool histogram = flags[1] == "histogram";
     const std::vector<Estimate> csv = parse_csv(bmm_ok(dir, args), true);
     args.push_back("--json");
-    const std::string out = bmm_ok(dir, args);
-    REQUIRE(!out.empty());
-    REQUIRE(out.back() == '\n');
-    const std::vector<std::string> lines = split(out, '\n');
-    REQUIRE(lines.size() == kViews);
+    const std::vector<std::string> lines = json_lines(bmm_ok(dir, args), kViews);
     for (std::size_t i = 0; i < lines.size(); ++i) {
       const nlohmann::ordered_json j = nlohmann::ordered_json::parse(lines[i]);  // keeps the key order
       INFO(lines[i]);
@@ -404,49 +312,58 @@ TEST_CASE("fuse baselines: flags that do not apply, bad grids and meaningless co
   const std::string views3 = dir.write("views3.csv", "view,cam_w,cam_x,cam_y,cam_z,p_0,p_1,p_2\n0,1,0,0,0,1,0,0\n");
   const std::string g = "gaussian";
 
-  check_fails(dir, {"fuse", seq, "--filter", "kalman"}, {"--filter", "'kalman'", "raw, average, histogram"});
+  check_fails(dir, {"fuse", seq, "--filter", "kalman"}, kFuseError,
+              {"--filter", "'kalman'", "raw, average, histogram"});
   for (const char* f : {"raw", "average"}) {
     const std::string with = std::string("--filter ") + f;
-    check_fails(dir, {"fuse", seq, "--filter", f, "--model", g}, {"--model", with.c_str(), "no measurement model"});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--model", "symmetric"}, {"--model", with.c_str()});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--model", g}, kFuseError, {"--model", with, "no measurement model"});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--model", "symmetric"}, kFuseError, {"--model", with});
     check_fails(dir, {"fuse", views3, "--filter", f, "--model", "views", "--directions", dirs},
-                {with.c_str(), "view classification", "histogram"});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--kappa", "-60"}, {"--kappa", with.c_str()});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--alpha", "0.9,0.1"}, {"--alpha", with.c_str()});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--folds", "4"}, {"--folds", with.c_str()});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--symmetry-axis", "0,0,1"}, {"--symmetry-axis", with.c_str()});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--view-kappa", "-27"}, {"--view-kappa", with.c_str()});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--directions", dirs}, {"--directions", with.c_str()});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--particles", "100"}, {"--particles", "smc"});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--nmax", "1"}, {"--nmax", "mr"});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--seed", "1"}, {"--seed", with.c_str()});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--threads", "1"}, {"--threads", with.c_str()});
-    check_fails(dir, {"fuse", seq, "--filter", f, "--grid", "1000"}, {"--grid", "histogram only"});
+                kFuseError, {with, "view classification", "histogram"});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--kappa", "-60"}, kFuseError, {"--kappa", with});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--alpha", "0.9,0.1"}, kFuseError, {"--alpha", with});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--folds", "4"}, kFuseError, {"--folds", with});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--symmetry-axis", "0,0,1"}, kFuseError, {"--symmetry-axis", with});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--view-kappa", "-27"}, kFuseError, {"--view-kappa", with});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--directions", dirs}, kFuseError, {"--directions", with});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--particles", "100"}, kFuseError, {"--particles", "smc"});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--nmax", "1"}, kFuseError, {"--nmax", "mr"});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--seed", "1"}, kFuseError, {"--seed", with});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--threads", "1"}, kFuseError, {"--threads", with});
+    check_fails(dir, {"fuse", seq, "--filter", f, "--grid", "1000"}, kFuseError, {"--grid", "histogram only"});
     // A view sequence without --model: rejected on its header, with the reason.
-    check_fails(dir, {"fuse", views3, "--filter", f}, {"views3.csv:1", "view-classification", "rotation measurements"});
+    check_fails(dir, {"fuse", views3, "--filter", f}, kFuseError,
+                {"views3.csv:1", "view-classification", "rotation measurements"});
   }
-  check_fails(dir, {"fuse", seq, "--filter", "histogram"}, {"--model is required"});
-  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--particles", "100"}, {"--particles", "smc"});
-  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--nmax", "1"}, {"--nmax", "mr"});
+  check_fails(dir, {"fuse", seq, "--filter", "histogram"}, kFuseError, {"--model is required"});
+  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--particles", "100"}, kFuseError,
+              {"--particles", "smc"});
+  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--nmax", "1"}, kFuseError, {"--nmax", "mr"});
   check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--seed", "0"},
-              {"--seed", "--filter histogram", "random"});
+              kFuseError, {"--seed", "--filter histogram", "random"});
   check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--threads", "2"},
-              {"--threads", "--filter histogram"});
-  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--grid", "0"}, {"--grid", ">= 1"});
+              kFuseError, {"--threads", "--filter histogram"});
+  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--grid", "0"}, kFuseError, {"--grid", ">= 1"});
   check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--grid", "100000001"},
-              {"--grid", "too large", "at most 100000000"});
-  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--grid", "1e5"}, {"--grid", "'1e5'"});
-  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", "views"}, {"--directions", "required"});
-  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--folds", "4"}, {"--folds", "symmetric"});
+              kFuseError, {"--grid", "too large", "at most 100000000"});
+  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--grid", "1e5"}, kFuseError,
+              {"--grid", "'1e5'"});
+  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", "views"}, kFuseError,
+              {"--directions", "required"});
+  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--folds", "4"}, kFuseError,
+              {"--folds", "symmetric"});
   // The model's own checks apply to the histogram as to the filters.
-  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--kappa", "0"}, {"--kappa", "< 0"});
+  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--kappa", "0"}, kFuseError,
+              {"--kappa", "< 0"});
   check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--alpha", "0.9,0.05,0.05"},
-              {"--alpha", "expected 2"});
+              kFuseError, {"--alpha", "expected 2"});
   // --grid with the BMM filters.
-  check_fails(dir, {"fuse", seq, "--filter", "smc", "--model", g, "--grid", "1000"}, {"--grid", "histogram only"});
-  check_fails(dir, {"fuse", seq, "--filter", "mr", "--model", g, "--grid", "1000"}, {"--grid", "histogram only"});
+  check_fails(dir, {"fuse", seq, "--filter", "smc", "--model", g, "--grid", "1000"}, kFuseError,
+              {"--grid", "histogram only"});
+  check_fails(dir, {"fuse", seq, "--filter", "mr", "--model", g, "--grid", "1000"}, kFuseError,
+              {"--grid", "histogram only"});
   // The truth is checked for the baselines too.
-  check_fails(dir, {"fuse", seq, "--filter", "raw", "--truth", "1,0,0,1"}, {"--truth", "norm"});
+  check_fails(dir, {"fuse", seq, "--filter", "raw", "--truth", "1,0,0,1"}, kFuseError, {"--truth", "norm"});
 }
 
 TEST_CASE("plot-errors --legend-below: the baseline curves of fuse, the legend under the plot") {

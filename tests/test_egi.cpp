@@ -3,10 +3,11 @@
 // general Bingham against an independent importance-sampling estimate of every bin's probability.
 #include "bmm/models/egi.hpp"
 
+#include "test_support.hpp"
+
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>
-#include <Eigen/QR>
 
 #include <algorithm>
 #include <cmath>
@@ -20,6 +21,7 @@ using bmm::Bingham;
 using bmm::EgiGrid;
 using bmm::EgiHistogram;
 using bmm::EgiOptions;
+using bmm::test::basis_with_mode;
 
 constexpr double kPi = std::numbers::pi;
 
@@ -35,20 +37,6 @@ Eigen::Matrix3d rotation_matrix(double w, double x, double y, double z) {
 
 double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b)) * 180 / kPi;
-}
-
-// An orthonormal basis whose last column is the unit quaternion `mode`, the others from a fixed
-// matrix (Householder QR: deterministic).
-Eigen::Matrix4d basis_with_mode(const Eigen::Vector4d& mode) {
-  Eigen::Matrix4d M;
-  M.col(0) = mode;
-  M.col(1) << 0.3, -1.2, 0.5, 0.7;
-  M.col(2) << -0.8, 0.1, 0.9, -0.4;
-  M.col(3) << 0.2, 0.6, -0.3, 1.1;
-  const Eigen::Matrix4d Q = Eigen::HouseholderQR<Eigen::Matrix4d>(M).householderQ();
-  Eigen::Matrix4d V;
-  V << Q.col(1), Q.col(2), Q.col(3), Q.col(0) * (Q.col(0).dot(mode) < 0 ? -1.0 : 1.0);
-  return V;
 }
 
 }  // namespace

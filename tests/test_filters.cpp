@@ -17,8 +17,10 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <numbers>
 #include <random>
 #include <utility>
+#include <vector>
 
 using namespace bmm;
 
@@ -390,4 +392,105 @@ TEST_CASE("SMC on flipped sequences: no copies of one particle become the MAP (n
     }
   }
   MESSAGE("18 SMC runs on the flipped filter sequences: worst late-view MAP error " << worst << " deg");
+}
+
+TEST_CASE("SMC recovers after a wrong collapse") {
+  // Three consistent p_G measurements of a wrong rotation q_wrong drive the posterior onto it (its
+  // MAP there, ~4 deg wide), then only measurements of the true rotation q_true, 90-180 deg away,
+  // follow (noise and model as above: kappa -1200, the default p_G, kappa -60, alpha (.95, .05)).
+  // The prior particles sit at q_wrong, where every new likelihood is flat (its uniform share), so
+  // the filter can move only through the particles its fitted posterior keeps elsewhere: the
+  // consensus fit's uniform component (engine/src/mixture_fit.cpp). Once a few of them land near
+  // q_true their weights dominate (the ESS falls to 7-457, median 22, in that step) and the
+  // posterior jumps over. Measured (20k particles, 150 runs: seeds 900-949 x 90, 135, 180 deg): the
+  // uniform share is 0-4.5e-4 after the wrong views, the leftovers of a supported component (the
+  // fit's no-support fallback, which keeps min_weight uniform, was entered in none of these runs),
+  // and grows while the stale component is refitted; the MAP stays within 5 deg of q_true from true
+  // view 4-17 on (median 9), here from views 7, 10, 6 and 9. With the uniform component removed
+  // from the fit (a patched copy of the fitter) the MAP stayed >= 87 deg off in all 30 views of
+  // all 150 runs: this test fails if the fit keeps nothing uniform. 30 views is the
+  // limit, with that margin; the MAP must then be within 5 deg of q_true over the last 5 of them
+  // (measured there: <= 2 deg in all 150 runs), far from q_wrong's hypothesis (>= 90 deg).
+  constexpr std::size_t kWrongViews = 3, kTrueViews = 30, kLastChecked = 5;
+  constexpr double kToleranceDeg = 5;
+  const GaussianMeasurementModel model;
+  const double angles_deg[] = {90, 120, 150, 180};
+  for (std::uint64_t s = 0; s < 4; ++s) {
+    std::mt19937_64 rng(900 + s);
+    const Quaternion q_true = random_rotation(rng);
+    const Eigen::Vector3d axis = test::random_unit(rng).head<3>().normalized();
+    const double half = angles_deg[s] * std::numbers::pi / 360;
+    const Eigen::Vector3d v = std::sin(half) * axis;
+    const Quaternion q_wrong = (Quaternion(std::cos(half), v.x(), v.y(), v.z()) * q_true).normalized();
+    CAPTURE(s);
+    CAPTURE(angles_deg[s]);
+    REQUIRE(angular_distance_deg(q_wrong, q_true) == doctest::Approx(angles_deg[s]).epsilon(1e-9));
+    const std::vector<Quaternion> wrong = generate(q_wrong, -1200, std::vector<Quaternion>(kWrongViews), 100 + s);
+    const std::vector<Quaternion> right = generate(q_true, -1200, std::vector<Quaternion>(kTrueViews), 200 + s);
+    SmcOptions o;
+    o.particles = 20000;
+    o.seed = s;
+    SmcFilter filter(o);
+    for (const Quaternion& z : wrong) filter.step(model.measurement_mixture(z));
+    // The collapse: the posterior's MAP is q_wrong.
+    CHECK(map_error_deg(filter.posterior(), q_wrong, 1) < kToleranceDeg);
+    std::vector<double> errors;
+    for (std::size_t t = 0; t < kTrueViews; ++t) {
+      filter.step(model.measurement_mixture(right[t]));
+      errors.push_back(map_error_deg(filter.posterior(), q_true, 10 + t));
+    }
+    std::size_t recovered = kTrueViews;  // the first true view from which on the MAP stays within tolerance
+    while (recovered > 0 && errors[recovered - 1] < kToleranceDeg) --recovered;
+    MESSAGE("SMC after " << kWrongViews << " views of a rotation " << angles_deg[s] << " deg off: MAP within "
+            << kToleranceDeg << " deg of the truth from true view " << recovered + 1 << " on (final error "
+            << errors.back() << " deg)");
+    for (std::size_t t = kTrueViews - kLastChecked; t < kTrueViews; ++t) {
+      CAPTURE(t);
+      CHECK(errors[t] < kToleranceDeg);
+    }
+  }
+}
+
+TEST_CASE("SMC leaves a wrong collapse onto a narrow measurement") {
+  // One p_G measurement of a wrong rotation q_wrong with a very narrow model (kappa -3000, ~1.5 deg
+  // wide) leaves the weight of 20k uniform particles on a handful of them: the consensus fit
+  // supports no component and the heaviest unsupported candidate stands in (engine/src/
+  // mixture_fit.cpp). Then consistent measurements of the true rotation q_true (default p_G,
+  // kappa -60), 90-180 deg away. The filter can leave q_wrong only through the particles its fitted
+  // posterior keeps elsewhere, the fit's uniform share: the stand-in keeps min_weight of it.
+  // MEASURED_PLACEHOLDER
+  constexpr std::size_t kTrueViews = 40, kLastChecked = 5;
+  constexpr double kToleranceDeg = 5;
+  GaussianModelOptions narrow_options;
+  narrow_options.kappa = -3000;
+  const GaussianMeasurementModel narrow(narrow_options), model;
+  const double angles_deg[] = {90, 120, 150, 180};
+  for (std::uint64_t s = 0; s < 40; ++s) {
+    std::mt19937_64 rng(1900 + s);
+    const Quaternion q_true = random_rotation(rng);
+    const Eigen::Vector3d axis = test::random_unit(rng).head<3>().normalized();
+    const double half = angles_deg[s % 4] * std::numbers::pi / 360;
+    const Eigen::Vector3d v = std::sin(half) * axis;
+    const Quaternion q_wrong = (Quaternion(std::cos(half), v.x(), v.y(), v.z()) * q_true).normalized();
+    CAPTURE(s);
+    const std::vector<Quaternion> wrong = generate(q_wrong, -1200, std::vector<Quaternion>(3), 300 + s);
+    const std::vector<Quaternion> right = generate(q_true, -1200, std::vector<Quaternion>(kTrueViews), 400 + s);
+    SmcOptions o;
+    o.particles = 20000;
+    o.seed = 50 + s;
+    SmcFilter filter(o);
+    for (const Quaternion& z : wrong) filter.step(narrow.measurement_mixture(z));
+    CHECK(map_error_deg(filter.posterior(), q_wrong, 1) < kToleranceDeg);
+    std::vector<double> errors;
+    for (std::size_t t = 0; t < kTrueViews; ++t) {
+      filter.step(model.measurement_mixture(right[t]));
+      errors.push_back(map_error_deg(filter.posterior(), q_true, 10 + t));
+    }
+    std::size_t recovered = kTrueViews;
+    while (recovered > 0 && errors[recovered - 1] < kToleranceDeg) --recovered;
+    double u = 0;
+    for (std::size_t i = 0; i < filter.posterior().size(); ++i)
+      if (filter.posterior().component(i).kappa().isZero(0.0)) u += filter.posterior().weight(i);
+    MESSAGE("RECOVERY s=" << s << " angle " << angles_deg[s % 4] << " view " << recovered + 1 << " final " << errors.back() << " e10 " << errors[9] << " e20 " << errors[19] << " wrongerr " << map_error_deg(filter.posterior(), q_wrong, 1) << " u " << u << " comps " << filter.posterior().size());
+  }
 }

@@ -28,18 +28,8 @@ using namespace bmm;
 
 namespace {
 
-/// A basis with mode q and the other axes q o (i, j, k): column i is q o e_i.
-Eigen::Matrix4d basis_with_mode(const Quaternion& q) {
-  const Quaternion e[4] = {{0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}, {1, 0, 0, 0}};
-  Eigen::Matrix4d V;
-  for (int i = 0; i < 4; ++i) V.col(i) = (q * e[i]).wxyz();
-  return V;
-}
-
-Quaternion axis_angle(double angle, double x, double y, double z) {
-  const double n = std::sqrt(x * x + y * y + z * z);
-  return {std::cos(angle / 2), std::sin(angle / 2) * x / n, std::sin(angle / 2) * y / n, std::sin(angle / 2) * z / n};
-}
+using test::axis_angle;
+using test::basis_with_mode;
 
 // Three well separated components (modes 69 deg and 80 deg from identity, 103 deg apart).
 const Bingham kA({-300, -200, -100}, basis_with_mode(Quaternion(1, 0, 0, 0)));

@@ -10,6 +10,8 @@
 #include "bmm/engine/mixture_fit.hpp"
 #include "bmm/models/sampling.hpp"
 
+#include "test_support.hpp"
+
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -19,17 +21,8 @@ using namespace bmm;
 
 namespace {
 
-Eigen::Matrix4d basis_with_mode(const Quaternion& q) {
-  const Quaternion e[4] = {{0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}, {1, 0, 0, 0}};
-  Eigen::Matrix4d V;
-  for (int i = 0; i < 4; ++i) V.col(i) = (q * e[i]).wxyz();
-  return V;
-}
-
-Quaternion axis_angle(double angle, double x, double y, double z) {
-  const double n = std::sqrt(x * x + y * y + z * z);
-  return {std::cos(angle / 2), std::sin(angle / 2) * x / n, std::sin(angle / 2) * y / n, std::sin(angle / 2) * z / n};
-}
+using test::axis_angle;
+using test::basis_with_mode;
 
 double uniform_weight_of(const BinghamMixture& m) {
   double u = 0;

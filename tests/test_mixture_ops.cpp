@@ -25,6 +25,8 @@ namespace {
 
 constexpr double kDeg = 180 / std::numbers::pi;
 
+using test::basis_with_mode;
+
 double angle_deg(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
   return angular_distance_deg(Quaternion::from_wxyz(a.normalized()), Quaternion::from_wxyz(b.normalized()));
 }
@@ -33,19 +35,6 @@ double angle_deg(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
 Eigen::Vector4d axis_angle(const Eigen::Vector3d& axis, double angle_rad) {
   const Eigen::Vector3d u = axis.normalized() * std::sin(angle_rad / 2);
   return Eigen::Vector4d(std::cos(angle_rad / 2), u.x(), u.y(), u.z());
-}
-
-/// An orthonormal basis whose last column (the mode) is `mode`.
-Eigen::Matrix4d basis_with_mode(const Eigen::Vector4d& mode, std::mt19937_64& rng) {
-  Eigen::Matrix4d G = test::random_basis(rng);
-  G.col(3) = mode.normalized();
-  // Gram-Schmidt of the other three against the mode (and each other).
-  for (int c = 2; c >= 0; --c) {
-    Eigen::Vector4d v = G.col(c);
-    for (int k = c + 1; k < 4; ++k) v -= v.dot(G.col(k)) * G.col(k);
-    G.col(c) = v.normalized();
-  }
-  return G;
 }
 
 bool same_bits(QuaternionSpan<double> a, QuaternionSpan<double> b) {
@@ -100,7 +89,7 @@ TEST_CASE("mixture product keeps far-apart pairs in log space and the dropped-in
   // weight product but not of the log weights.
   const Eigen::Vector4d m1 = test::random_unit(rng);
   const Eigen::Vector4d m2 = (Quaternion::from_wxyz(m1) * Quaternion::from_wxyz(axis_angle({0, 0, 1}, std::numbers::pi / 2))).wxyz();
-  const Bingham b1({-5000, -5000, -5000}, basis_with_mode(m1, rng)), b2({-5000, -5000, -5000}, basis_with_mode(m2, rng));
+  const Bingham b1({-5000, -5000, -5000}, basis_with_mode(m1)), b2({-5000, -5000, -5000}, basis_with_mode(m2));
   const BinghamMixture a({0.5, 0.5}, {b1, b2});
   const BinghamMixture p = multiply(a, a);
   // Pairs (1,1) and (2,2) share the mass; the cross pairs' weights underflow.
@@ -274,8 +263,8 @@ TEST_CASE("MAP of a two-component mixture with a known dominant mode") {
   // mode is m1 to ~1e-22 rad, and log BMM(m1) - log BMM(m2) = log(7/3) > 0: m1 is the MAP.
   const Eigen::Vector4d m1 = test::random_unit(rng);
   const Eigen::Vector4d m2 = (Quaternion::from_wxyz(m1) * Quaternion::from_wxyz(axis_angle({1, 2, 3}, std::numbers::pi / 2))).wxyz();
-  const BinghamMixture m({0.7, 0.3}, {Bingham({-100, -100, -100}, basis_with_mode(m1, rng)),
-                                      Bingham({-100, -100, -100}, basis_with_mode(m2, rng))});
+  const BinghamMixture m({0.7, 0.3}, {Bingham({-100, -100, -100}, basis_with_mode(m1)),
+                                      Bingham({-100, -100, -100}, basis_with_mode(m2))});
   MapOptions options;  // 50,000 samples
   options.refine = false;
   const MapEstimate raw = MapEstimator(options).estimate(m, 1234);
@@ -307,8 +296,8 @@ TEST_CASE("MAP between two overlapping equal components is their midpoint (symme
   const Quaternion h = Quaternion::from_wxyz(axis_angle({0.3, -1, 0.5}, 5 / kDeg));
   const Eigen::Vector4d m1 = (Quaternion::from_wxyz(c) * h).wxyz(), m2 = (Quaternion::from_wxyz(c) * h.conjugate()).wxyz();
   // Isotropic components: the reflection symmetry holds for any bases.
-  const BinghamMixture m({0.5, 0.5}, {Bingham({-100, -100, -100}, basis_with_mode(m1, rng)),
-                                      Bingham({-100, -100, -100}, basis_with_mode(m2, rng))});
+  const BinghamMixture m({0.5, 0.5}, {Bingham({-100, -100, -100}, basis_with_mode(m1)),
+                                      Bingham({-100, -100, -100}, basis_with_mode(m2))});
   const MapEstimate e = MapEstimator().estimate(m, 99);
   CHECK(e.converged);
   CHECK(angle_deg(e.mode.wxyz(), c) < 1e-6);

@@ -55,6 +55,27 @@ inline Eigen::Vector4d random_unit(std::mt19937_64& rng) {
   return v.normalized();
 }
 
+/// An orthonormal Bingham basis whose last column (the mode) is the unit quaternion q, the others
+/// q o (i, j, k): column i is q o e_i, i.e. the columns of q's left-multiplication matrix L(q),
+/// reordered (L(q) is orthogonal and L(q) (1, 0, 0, 0) = q).
+inline Eigen::Matrix4d basis_with_mode(const bmm::Quaternion& q) {
+  const bmm::Quaternion e[4] = {{0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}, {1, 0, 0, 0}};
+  Eigen::Matrix4d V;
+  for (int i = 0; i < 4; ++i) V.col(i) = (q * e[i]).wxyz();
+  return V;
+}
+
+/// The same for a mode given as a 4-vector (w, x, y, z), normalized here.
+inline Eigen::Matrix4d basis_with_mode(const Eigen::Vector4d& mode) {
+  return basis_with_mode(bmm::Quaternion::from_wxyz(mode.normalized()));
+}
+
+/// The rotation by `angle` radians about the axis (x, y, z) (any nonzero length), as a unit quaternion.
+inline bmm::Quaternion axis_angle(double angle, double x, double y, double z) {
+  const double n = std::sqrt(x * x + y * y + z * z);
+  return {std::cos(angle / 2), std::sin(angle / 2) * x / n, std::sin(angle / 2) * y / n, std::sin(angle / 2) * z / n};
+}
+
 /// Gauss-Legendre nodes and weights on [0, 1] (Newton on the Legendre recurrence).
 inline void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
   x.resize(n);
