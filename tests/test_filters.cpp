@@ -358,6 +358,8 @@ TEST_CASE("SMC on flipped sequences: no copies of one particle become the MAP (n
   oneapi::tbb::task_arena arena(1);
   double worst = 0;
   for (std::uint64_t sequence = 1; sequence <= 3; ++sequence) {
+  const std::uint64_t seeds = test::quick_test_mode() ? 1 : 3;  // per sequence and kappa
+  std::size_t runs = 0;
     RotationExperimentOptions ro = paper_rotation_options(RotationObject::filter);
     ro.seed = sequence;
     const RotationExperiment data = generate_rotation_experiment(ro);
@@ -366,7 +368,7 @@ TEST_CASE("SMC on flipped sequences: no copies of one particle become the MAP (n
       go.kappa = kappa;
       go.alpha = {0.99, 0.01};
       const GaussianMeasurementModel model(go);
-      for (std::uint64_t s = 0; s < 3; ++s) {
+      for (std::uint64_t s = 0; s < seeds; ++s, ++runs) {
         SmcOptions o;
         o.seed = 1000 * sequence + 600 + s + (kappa == -27.0 ? 50 : 0);
         o.arena = &arena;
@@ -391,7 +393,7 @@ TEST_CASE("SMC on flipped sequences: no copies of one particle become the MAP (n
       }
     }
   }
-  MESSAGE("18 SMC runs on the flipped filter sequences: worst late-view MAP error " << worst << " deg");
+  MESSAGE(runs << " SMC runs on the flipped filter sequences: worst late-view MAP error " << worst << " deg");
 }
 
 TEST_CASE("SMC recovers after a wrong collapse") {

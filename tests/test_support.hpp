@@ -8,6 +8,7 @@
 #include <Eigen/QR>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <numbers>
 #include <random>
@@ -75,6 +76,11 @@ inline bmm::Quaternion axis_angle(double angle, double x, double y, double z) {
   const double n = std::sqrt(x * x + y * y + z * z);
   return {std::cos(angle / 2), std::sin(angle / 2) * x / n, std::sin(angle / 2) * y / n, std::sin(angle / 2) * z / n};
 }
+
+/// True when BMM_TEST_QUICK is set (the sanitizer test presets set it): long statistical tests then run
+/// fewer repetitions, with every per-run check unchanged; what the sanitizers look for (memory and
+/// undefined behaviour) is the same in each repetition.
+inline bool quick_test_mode() { return std::getenv("BMM_TEST_QUICK") != nullptr; }
 
 /// Gauss-Legendre nodes and weights on [0, 1] (Newton on the Legendre recurrence).
 inline void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
