@@ -21,16 +21,7 @@ using namespace bmm;
 
 namespace {
 
-/// An orthonormal basis whose last column (the mode) is m: the columns of the left-multiplication
-/// matrix of m, reordered (L(m) is orthogonal and L(m) (1, 0, 0, 0) = m).
-Eigen::Matrix4d basis_with_mode(const Quaternion& m) {
-  Eigen::Matrix4d V;
-  V.col(0) = (m * Quaternion(0, 1, 0, 0)).wxyz();
-  V.col(1) = (m * Quaternion(0, 0, 1, 0)).wxyz();
-  V.col(2) = (m * Quaternion(0, 0, 0, 1)).wxyz();
-  V.col(3) = m.wxyz();
-  return V;
-}
+using bmm::test::basis_with_mode;  // mode last (test_support.hpp)
 
 Quaternion axis_angle(const Eigen::Vector3d& axis, double degrees) {
   const double h = 0.5 * degrees * std::numbers::pi / 180.0;
