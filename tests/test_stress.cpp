@@ -3,7 +3,7 @@
 // component counts bounded; memory flat (resident set at step 100 vs at the end); the same posterior
 // for the same seed on 1 and 2 threads.
 //
-// CI runs the short version (1,000 steps, 20k particles). The long one, as docs/RELIABILITY.md says:
+// CI runs the short version (1,000 steps, 20k particles; 300 under ASan). The long one, as docs/RELIABILITY.md says:
 //   BMM_STRESS_STEPS=10000 BMM_STRESS_PARTICLES=100000 build/release/tests/test_stress
 #include "bmm/engine/filters.hpp"
 #include "bmm/models/map_estimate.hpp"
