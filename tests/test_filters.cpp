@@ -357,9 +357,9 @@ TEST_CASE("SMC on flipped sequences: no copies of one particle become the MAP (n
   // deg is a wide margin for Monte-Carlo noise and far below any flipped hypothesis (>= 90 deg).
   oneapi::tbb::task_arena arena(1);
   double worst = 0;
-  for (std::uint64_t sequence = 1; sequence <= 3; ++sequence) {
   const std::uint64_t seeds = test::quick_test_mode() ? 1 : 3;  // per sequence and kappa
   std::size_t runs = 0;
+  for (std::uint64_t sequence = 1; sequence <= 3; ++sequence) {
     RotationExperimentOptions ro = paper_rotation_options(RotationObject::filter);
     ro.seed = sequence;
     const RotationExperiment data = generate_rotation_experiment(ro);
@@ -454,45 +454,68 @@ TEST_CASE("SMC recovers after a wrong collapse") {
 }
 
 TEST_CASE("SMC leaves a wrong collapse onto a narrow measurement") {
-  // One p_G measurement of a wrong rotation q_wrong with a very narrow model (kappa -3000, ~1.5 deg
-  // wide) leaves the weight of 20k uniform particles on a handful of them: the consensus fit
-  // supports no component and the heaviest unsupported candidate stands in (engine/src/
-  // mixture_fit.cpp). Then consistent measurements of the true rotation q_true (default p_G,
-  // kappa -60), 90-180 deg away. The filter can leave q_wrong only through the particles its fitted
-  // posterior keeps elsewhere, the fit's uniform share: the stand-in keeps min_weight of it.
-  // MEASURED_PLACEHOLDER
-  constexpr std::size_t kTrueViews = 40, kLastChecked = 5;
+  // One p_G measurement of a wrong rotation q_wrong with a very narrow model (kappa -3000, ~1.5 deg)
+  // on the uniform prior leaves the weight of the 20k particles on a handful of them (ESS 1-2): the
+  // consensus fit supports no component and its heaviest unsupported candidate stands in
+  // (engine/src/mixture_fit.cpp); it must keep >= min_weight of the posterior uniform, so that the
+  // next prior keeps particles everywhere. Then consistent true views (default p_G, kappa -60) of
+  // q_true, 90-180 deg away, must move the MAP there.
+  // Measured (120 runs, rng seeds 1900 + i, filter seeds 50 + i, angle 90 + 30 (i mod 4) deg; a
+  // counter in a scratch copy of the fitter): the stand-in was entered in 30 runs, 11 of them with
+  // leftovers below min_weight (uniform share 0.0042-0.0098 before the change, 0.01 after; the
+  // other 19 runs were bit-identical); 85 runs gave a uniform posterior (not this branch), 5 another
+  // non-uniform fit.
+  // The MAP was within 5 deg of q_true from true view 2-7 on in all 30 stand-in runs, before and
+  // after the change alike (one run 4 -> 3 views): here the recovery does not depend on it. The
+  // slow recoveries (20-40+ views) came from narrow views after >= 1 default view (ESS 100-700, a
+  // supported component with uniform share 0-2e-4), not from this branch.
+  // Here: runs 17, 35, 42, 48 (one per angle; uniform share 0.0072, 0.0073, 0.0076, 0.0054 before,
+  // recovery from true view 3, 5, 3, 3 on). The uniform check fails on the old fallback; the limit,
+  // MAP within 5 deg from true view 10 on, has a margin over the measured <= 7.
+  constexpr std::size_t kTrueViews = 15, kRecoveredBy = 10;
   constexpr double kToleranceDeg = 5;
   GaussianModelOptions narrow_options;
   narrow_options.kappa = -3000;
   const GaussianMeasurementModel narrow(narrow_options), model;
-  const double angles_deg[] = {90, 120, 150, 180};
-  for (std::uint64_t s = 0; s < 40; ++s) {
+  for (const std::uint64_t s : {17, 35, 42, 48}) {
+    const double angle_deg = 90 + 30 * static_cast<double>(s % 4);
     std::mt19937_64 rng(1900 + s);
     const Quaternion q_true = random_rotation(rng);
     const Eigen::Vector3d axis = test::random_unit(rng).head<3>().normalized();
-    const double half = angles_deg[s % 4] * std::numbers::pi / 360;
+    const double half = angle_deg * std::numbers::pi / 360;
     const Eigen::Vector3d v = std::sin(half) * axis;
     const Quaternion q_wrong = (Quaternion(std::cos(half), v.x(), v.y(), v.z()) * q_true).normalized();
     CAPTURE(s);
-    const std::vector<Quaternion> wrong = generate(q_wrong, -1200, std::vector<Quaternion>(3), 300 + s);
+    CAPTURE(angle_deg);
+    REQUIRE(angular_distance_deg(q_wrong, q_true) == doctest::Approx(angle_deg).epsilon(1e-9));
+    const Quaternion wrong = generate(q_wrong, -1200, std::vector<Quaternion>(1), 300 + s)[0];
     const std::vector<Quaternion> right = generate(q_true, -1200, std::vector<Quaternion>(kTrueViews), 400 + s);
     SmcOptions o;
     o.particles = 20000;
     o.seed = 50 + s;
     SmcFilter filter(o);
-    for (const Quaternion& z : wrong) filter.step(narrow.measurement_mixture(z));
-    CHECK(map_error_deg(filter.posterior(), q_wrong, 1) < kToleranceDeg);
+    filter.step(narrow.measurement_mixture(wrong));
+    // The collapse: one Bingham at the wrong view and the uniform component, >= min_weight of it.
+    const BinghamMixture& collapsed = filter.posterior();
+    REQUIRE(collapsed.size() == 2);
+    double uniform = 0;
+    for (std::size_t i = 0; i < collapsed.size(); ++i)
+      if (collapsed.component(i).kappa().isZero(0.0)) uniform += collapsed.weight(i);
+    CHECK(uniform >= SampleConsensusOptions{}.min_weight - 1e-12);
+    CHECK(uniform < 0.5);
+    CHECK(map_error_deg(collapsed, wrong, 1) < kToleranceDeg);  // at the measurement (a noisy view of q_wrong)
     std::vector<double> errors;
     for (std::size_t t = 0; t < kTrueViews; ++t) {
       filter.step(model.measurement_mixture(right[t]));
       errors.push_back(map_error_deg(filter.posterior(), q_true, 10 + t));
     }
-    std::size_t recovered = kTrueViews;
+    std::size_t recovered = kTrueViews;  // the first true view from which on the MAP stays within tolerance
     while (recovered > 0 && errors[recovered - 1] < kToleranceDeg) --recovered;
-    double u = 0;
-    for (std::size_t i = 0; i < filter.posterior().size(); ++i)
-      if (filter.posterior().component(i).kappa().isZero(0.0)) u += filter.posterior().weight(i);
-    MESSAGE("RECOVERY s=" << s << " angle " << angles_deg[s % 4] << " view " << recovered + 1 << " final " << errors.back() << " e10 " << errors[9] << " e20 " << errors[19] << " wrongerr " << map_error_deg(filter.posterior(), q_wrong, 1) << " u " << u << " comps " << filter.posterior().size());
+    MESSAGE("SMC after a kappa -3000 view of a rotation " << angle_deg << " deg off (uniform share " << uniform
+            << "): MAP within " << kToleranceDeg << " deg of the truth from true view " << recovered + 1 << " on");
+    for (std::size_t t = kRecoveredBy - 1; t < kTrueViews; ++t) {
+      CAPTURE(t);
+      CHECK(errors[t] < kToleranceDeg);
+    }
   }
 }

@@ -14,7 +14,9 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <vector>
 
 using namespace bmm;
@@ -164,5 +166,61 @@ TEST_CASE("a posterior collapsed onto a few particles keeps its location (no uni
     const Quaternion mode = m.component(heaviest).mode_quaternion();
     CHECK(std::abs(mode.dot(q)) > std::cos(1.0 * M_PI / 360));  // within 1 degree of rotation
     CHECK(m.component(heaviest).kappa()[0] < -1000);            // concentrated, not a broad blob
+  }
+}
+
+TEST_CASE("the heaviest unsupported candidate stands in with at least a min_weight share left uniform") {
+  // The stand-in branch: nothing is supported, but a candidate has >= 4 distinct inliers. Two
+  // clusters as a resampler leaves a collapsed posterior: cluster A, one heavy sample (a particle's
+  // copies) with 40 distinct neighbours within 0.3 deg (more than `neighborhood`, so a candidate's
+  // subset stays in A), n_eff = (W + 40)^2 / (W^2 + 40) ~ 1 < min_inliers = 4; cluster B, one sample
+  // and 5 neighbours 90 deg away with weight `b` of the total 20000.
+  // b = 50 (below min_weight): B is too light for a round, its samples are leftovers; the stand-in A
+  // gets 1 - min_weight of the total, the uniform component min_weight (it had b / total before).
+  // b = 600 (above): B is an unsupported round of its own, its inliers join the uniform component,
+  // which is exactly their share, A its own (as before; no sample is left, src.total = 0).
+  const Quaternion qa = Quaternion(0.3, -0.5, 0.7, 0.4).normalized();
+  const Quaternion qb = (qa * axis_angle(M_PI / 2, 0.2, 1, -0.4)).normalized();
+  const double min_weight = SampleConsensusOptions{}.min_weight, total = 20000;
+  const Quaternion centre[2] = {qa, qb};
+  const std::size_t neighbours[2] = {40, 5};
+  REQUIRE(angular_distance_deg(qa, qb) == doctest::Approx(90).epsilon(1e-9));
+  for (const double b : {50.0, 600.0}) {
+    CAPTURE(b);
+    QuaternionArray<double> s(2 + neighbours[0] + neighbours[1]);
+    std::vector<double> w(s.size(), 1.0);
+    std::mt19937_64 rng(23);
+    std::size_t k = 0;
+    for (std::size_t c = 0; c < 2; ++c) {
+      w[k] = (c == 0 ? total - b : b) - static_cast<double>(neighbours[c]);
+      s.set(k++, centre[c]);
+      for (std::size_t i = 0; i < neighbours[c]; ++i) {
+        const Eigen::Vector4d axis = test::random_unit(rng);
+        const double angle = (0.05 + 0.25 * static_cast<double>(i) / static_cast<double>(neighbours[c])) * M_PI / 180;
+        s.set(k++, (centre[c] * axis_angle(angle, axis[0], axis[1], axis[2])).normalized());
+      }
+    }
+    for (const std::uint64_t seed : {1, 2, 3}) {
+      CAPTURE(seed);
+      SampleConsensusFitter fitter;
+      const BinghamMixture m = fitter.fit(s, w, seed);
+      const MixtureFitSummary& summary = fitter.summary();
+      REQUIRE(summary.distinct_samples == s.size());
+      // One Bingham (the stand-in, at A) + the uniform component.
+      REQUIRE(m.size() == 2);
+      REQUIRE(summary.components == 1);
+      const std::vector<std::size_t> found = components_near(m, qa, 1.0);
+      REQUIRE(found.size() == 1);
+      CHECK(components_near(m, qb, 30).empty());
+      const double leftovers = b / total;
+      const double expected_uniform = std::max(leftovers, min_weight);
+      CHECK(uniform_weight_of(m) == doctest::Approx(expected_uniform).epsilon(1e-12));
+      CHECK(m.weight(found[0]) == doctest::Approx(1 - expected_uniform).epsilon(1e-12));
+      CHECK(uniform_weight_of(m) >= min_weight - 1e-15);
+      CHECK(summary.uniform_weight == uniform_weight_of(m));
+      // B's round (b = 600) is the one rejected candidate; the stand-in is not counted as rejected.
+      CHECK(summary.unsupported == (b > min_weight * total ? 1u : 0u));
+      CHECK(summary.unsupported_weight == doctest::Approx(b > min_weight * total ? leftovers : 0.0).epsilon(1e-12));
+    }
   }
 }

@@ -1005,15 +1005,28 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
 
   // No supported component at all: the heaviest unsupported one stands in, or, for an input of fewer
   // distinct samples than a component needs (all copies of one particle), the ML fit of the whole
-  // input (concentrations at the fit's clamp for one distinct sample) with a min_weight share left
-  // uniform. A posterior collapsed onto a few particles (a likelihood far narrower than the prior's
-  // spread) is information, which a uniform fit would forget; the uniform share keeps some particles
+  // input (concentrations at the fit's clamp for one distinct sample). A posterior collapsed onto a
+  // few particles (a likelihood far narrower than the prior's spread) is information, which a
+  // uniform fit would forget. Both keep at least a min_weight share uniform: it keeps some particles
   // of the next SMC prior everywhere, so that the filter can still move away from a wrong collapse.
+  // The stand-in's leftovers (remaining outliers + the other unsupported inliers) are that share
+  // when they reach min_weight (the fit is then unchanged, bit for bit); else the stand-in is
+  // scaled to 1 - min_weight of the total and the uniform component gets min_weight (after one
+  // kappa -3000 view on a uniform 20k-particle prior the leftovers were 0.4-4%, below 1% in 11 of
+  // 30 stand-in fits: tests/test_filters.cpp, "SMC leaves a wrong collapse ...").
+  double uniform_top_up = 0;  // uniform weight beyond the leftovers, taken from the stand-in
   if (components.empty() && heaviest_unsupported) {
     components.push_back(*heaviest_unsupported);
-    component_weights.push_back(heaviest_unsupported_weight);
     unsupported_weight -= heaviest_unsupported_weight;
     --summary_.unsupported;
+    const double leftovers = (src.total > 0 ? remaining_weight : 0.0) + unsupported_weight;
+    const double uniform_floor = o.min_weight * info.total_weight;
+    if (leftovers >= uniform_floor) {
+      component_weights.push_back(heaviest_unsupported_weight);
+    } else {
+      component_weights.push_back((1 - o.min_weight) * info.total_weight);
+      uniform_top_up = uniform_floor - leftovers;
+    }
   } else if (components.empty() && summary_.distinct_samples > 0 && summary_.distinct_samples < min_samples) {
     components.push_back(fit_bingham(samples, weights, o.fit));
     component_weights.push_back((1 - o.min_weight) * remaining_weight);
@@ -1022,8 +1035,8 @@ void SampleConsensusFitter::fit(QuaternionSpan<double> samples, std::span<const 
   summary_.converged = converged;
   summary_.components = components.size();
   summary_.unsupported_weight = unsupported_weight / info.total_weight;
-  // Leftovers and unsupported inliers: a uniform component of their weight share.
-  const double leftover = (src.total > 0 ? remaining_weight : 0.0) + unsupported_weight;
+  // Leftovers and unsupported inliers (and the stand-in's top-up): a uniform component of their weight share.
+  const double leftover = (src.total > 0 ? remaining_weight : 0.0) + unsupported_weight + uniform_top_up;
   if (leftover > 0) {
     component_weights.push_back(leftover);
     components.push_back(Bingham::uniform());

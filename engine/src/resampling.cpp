@@ -218,7 +218,7 @@ struct StratifiedCount {
   }
 };
 
-/// Draws the stratified positions into `positions` (M' + 2 entries) and returns their count.
+/// Draws the stratified positions into `positions` (M' + 2 entries); returns N over them.
 StratifiedCount stratified_count(std::vector<double>& positions, std::uint64_t seed, std::uint64_t stream,
                                  std::size_t block, const double* C, double inv, std::size_t last, std::size_t m) {
   positions.resize(m + 2);

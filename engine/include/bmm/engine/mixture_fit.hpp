@@ -25,9 +25,10 @@
 //   leftovers and the rounds go on. Leftover samples become a uniform component of their weight
 //   share. Unless nothing at all is supported: then the heaviest unsupported candidate with >= 4
 //   distinct inliers becomes the component, or, for an input of fewer than 4 distinct samples (a
-//   posterior collapsed onto a few particles), the ML fit of the input with weight 1 - min_weight
-//   (the rest uniform) — information a uniform fit would forget. The options say where and why the
-//   constants differ from Glover's.
+//   posterior collapsed onto a few particles), the ML fit of the input — information a uniform fit
+//   would forget; either way at least min_weight stays uniform (the stand-in is scaled to
+//   1 - min_weight when its leftovers are less). The options say where and why the constants
+//   differ from Glover's.
 //
 // EmFitter — expectation-maximization for a Bingham mixture with an optional uniform component:
 //     E-step  r_ic = alpha_c B_c(x_i) / sum_d alpha_d B_d(x_i)  (in log space, log-sum-exp),
