@@ -45,6 +45,24 @@ double map_error_deg(const BinghamMixture& posterior, const Quaternion& truth, s
   return angular_distance_deg(estimator.estimate(posterior, seed).mode, truth);
 }
 
+/// Steps `filter` through the measurements `views` of `truth` (p_G `model`); the MAP error after each.
+std::vector<double> true_view_errors(SmcFilter& filter, const GaussianMeasurementModel& model,
+                                     const std::vector<Quaternion>& views, const Quaternion& truth) {
+  std::vector<double> errors;
+  for (std::size_t t = 0; t < views.size(); ++t) {
+    filter.step(model.measurement_mixture(views[t]));
+    errors.push_back(map_error_deg(filter.posterior(), truth, 10 + t));
+  }
+  return errors;
+}
+
+/// The first view (0-based) from which on every error is below `tolerance_deg` (errors.size(): none).
+std::size_t recovered_from(const std::vector<double>& errors, double tolerance_deg) {
+  std::size_t recovered = errors.size();
+  while (recovered > 0 && errors[recovered - 1] < tolerance_deg) --recovered;
+  return recovered;
+}
+
 }  // namespace
 
 TEST_CASE("M+R without reduction is exact Bayes: posterior = normalized product of the likelihoods") {
@@ -436,13 +454,8 @@ TEST_CASE("SMC recovers after a wrong collapse") {
     for (const Quaternion& z : wrong) filter.step(model.measurement_mixture(z));
     // The collapse: the posterior's MAP is q_wrong.
     CHECK(map_error_deg(filter.posterior(), q_wrong, 1) < kToleranceDeg);
-    std::vector<double> errors;
-    for (std::size_t t = 0; t < kTrueViews; ++t) {
-      filter.step(model.measurement_mixture(right[t]));
-      errors.push_back(map_error_deg(filter.posterior(), q_true, 10 + t));
-    }
-    std::size_t recovered = kTrueViews;  // the first true view from which on the MAP stays within tolerance
-    while (recovered > 0 && errors[recovered - 1] < kToleranceDeg) --recovered;
+    const std::vector<double> errors = true_view_errors(filter, model, right, q_true);
+    const std::size_t recovered = recovered_from(errors, kToleranceDeg);
     MESSAGE("SMC after " << kWrongViews << " views of a rotation " << angles_deg[s] << " deg off: MAP within "
             << kToleranceDeg << " deg of the truth from true view " << recovered + 1 << " on (final error "
             << errors.back() << " deg)");
@@ -504,13 +517,8 @@ TEST_CASE("SMC leaves a wrong collapse onto a narrow measurement") {
     CHECK(uniform >= SampleConsensusOptions{}.min_weight - 1e-12);
     CHECK(uniform < 0.5);
     CHECK(map_error_deg(collapsed, wrong, 1) < kToleranceDeg);  // at the measurement (a noisy view of q_wrong)
-    std::vector<double> errors;
-    for (std::size_t t = 0; t < kTrueViews; ++t) {
-      filter.step(model.measurement_mixture(right[t]));
-      errors.push_back(map_error_deg(filter.posterior(), q_true, 10 + t));
-    }
-    std::size_t recovered = kTrueViews;  // the first true view from which on the MAP stays within tolerance
-    while (recovered > 0 && errors[recovered - 1] < kToleranceDeg) --recovered;
+    const std::vector<double> errors = true_view_errors(filter, model, right, q_true);
+    const std::size_t recovered = recovered_from(errors, kToleranceDeg);
     MESSAGE("SMC after a kappa -3000 view of a rotation " << angle_deg << " deg off (uniform share " << uniform
             << "): MAP within " << kToleranceDeg << " deg of the truth from true view " << recovered + 1 << " on");
     for (std::size_t t = kRecoveredBy - 1; t < kTrueViews; ++t) {
