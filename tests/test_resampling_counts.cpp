@@ -1,16 +1,18 @@
 // Resampler::offspring_counts: each particle's copy count, the same draw as resample() (counted from
 // its ancestors, independently here), for every scheme, sizes M' != M, zero weights, several blocks,
-// on 1 and 2 threads; no allocation after reserve(); the input checks.
+// on 1 and 2 threads; the distinct ancestors per block; no allocation after reserve(); the input checks.
 #include "bmm/engine/resampling.hpp"
 
 #include <doctest/doctest.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <numeric>
 #include <random>
+#include <span>
 #include <vector>
 
 using namespace bmm;
@@ -74,6 +76,18 @@ TEST_CASE("offspring_counts is resample() counted: every scheme, M' != M, zero w
         CHECK(s.log_total_weight == a.log_total_weight);
         CHECK(s.zero_weight == a.zero_weight);
         CHECK(s.offspring == c.m);
+        // The distinct ancestors per block, counted independently from the histogram.
+        const std::span<const std::size_t> per_block = resampler.distinct_per_block();
+        REQUIRE(per_block.size() == (c.n + c.block - 1) / c.block);
+        std::size_t distinct = 0;
+        for (std::size_t b = 0; b < per_block.size(); ++b) {
+          std::size_t k = 0;
+          for (std::size_t i = b * c.block; i < std::min(c.n, (b + 1) * c.block); ++i) k += expected[i] > 0;
+          CHECK(per_block[b] == k);
+          distinct += k;
+        }
+        CHECK(s.distinct == distinct);
+        CHECK(a.distinct == 0);
       }
       // Zero weights never get a copy.
       for (std::size_t i = 0; i < c.n; ++i)

@@ -31,9 +31,40 @@ std::uint64_t derived_seed(std::uint64_t seed, std::size_t step, int stage) {
 
 enum Stage { kPrior = 0, kResampling = 1, kFit = 2, kSampling = 3 };
 
-/// Particles per block of the compaction of the resampled set (fixed: the output order, hence
-/// the fit, never depends on the thread count).
-constexpr std::size_t kCompactionBlock = 4096;
+/// The particles i0 .. i1 - 1 with a nonzero copy count, in order, written to out[k0 .. end) with
+/// their counts as multiplicities; `scratch` is a slot of this block's own that takes the writes
+/// past `end` (no other block writes it).
+void compact_copied(const std::uint32_t* counts, QuaternionSpan<double> in, std::size_t i0, std::size_t i1,
+                    std::size_t k0, std::size_t end, std::size_t scratch, MutableQuaternionSpan<double> out,
+                    double* multiplicity) {
+  std::size_t k = k0, i = i0;
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+  // 8 particles at a time while a full 8-lane store stays within the block's output: the kept
+  // lanes' indices compressed once, each array permuted by them and stored whole (lanes past the
+  // kept ones are overwritten by the next store). Measured 14% faster than five compress-stores.
+  const __m512i lanes = _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0);
+  for (; i + 8 <= i1 && k + 8 <= end; i += 8) {
+    const __m256i n = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(counts + i));
+    const __mmask8 keep = _mm256_cmpneq_epu32_mask(n, _mm256_setzero_si256());
+    const __m512i index = _mm512_maskz_compress_epi64(keep, lanes);
+    _mm512_storeu_pd(out.w.data() + k, _mm512_permutexvar_pd(index, _mm512_loadu_pd(in.w.data() + i)));
+    _mm512_storeu_pd(out.x.data() + k, _mm512_permutexvar_pd(index, _mm512_loadu_pd(in.x.data() + i)));
+    _mm512_storeu_pd(out.y.data() + k, _mm512_permutexvar_pd(index, _mm512_loadu_pd(in.y.data() + i)));
+    _mm512_storeu_pd(out.z.data() + k, _mm512_permutexvar_pd(index, _mm512_loadu_pd(in.z.data() + i)));
+    _mm512_storeu_pd(multiplicity + k, _mm512_permutexvar_pd(index, _mm512_cvtepu32_pd(n)));
+    k += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(keep)));
+  }
+#endif
+  // Branch-free: every particle is written to slot k, which advances past ancestors only; once
+  // the block's ancestors are all written, k would be the next block's first slot, so the writes
+  // go to the scratch slot instead.
+  for (; i < i1; ++i) {
+    const std::size_t d = k < end ? k : scratch;
+    out.w[d] = in.w[i], out.x[d] = in.x[i], out.y[d] = in.y[i], out.z[d] = in.z[i];
+    multiplicity[d] = static_cast<double>(counts[i]);
+    k += counts[i] > 0;
+  }
+}
 
 /// The host's arena if given, else a new one of `threads` threads owned by `owned`.
 oneapi::tbb::task_arena* choose_arena(oneapi::tbb::task_arena* host, int threads,
@@ -70,7 +101,10 @@ SmcFilter::SmcFilter(const SmcOptions& options) : options_(options), resampler_(
   arena_ = choose_arena(options_.arena, options_.threads, owned_arena_);
   fitter_ = make_mixture_fitter(options_.fit);
   const std::size_t m = options_.particles;
-  const std::size_t blocks = (m + kCompactionBlock - 1) / kCompactionBlock;
+  // The compaction of the resampled set works in the resampler's blocks (their distinct ancestors
+  // are counted with the copies); its output is in particle order whatever the blocks.
+  const std::size_t block = options_.resampling.block_size;
+  const std::size_t blocks = (m + block - 1) / block;
   particles_.resize(m);
   ancestors_.resize(m + blocks);  // + one scratch slot per block (the compaction's last write)
   multiplicity_.resize(m + blocks);
@@ -113,56 +147,21 @@ const StepSummary& SmcFilter::step(const BinghamMixture& measurement) {
     const ResamplingSummary r =
         resampler_.offspring_counts(log_weights_, derived_seed(options_.seed, t, kResampling), 0, m, offspring_);
     s.effective_sample_size = r.effective_sample_size;
-    // The resampled set as (distinct ancestor, copy count), in particle order: per fixed block the
-    // number of ancestors, their offsets in block order, then each block writes its own.
-    const std::size_t blocks = block_offsets_.size() - 1;
-    const auto for_blocks = [&](auto&& body) {
-      oneapi::tbb::parallel_for(oneapi::tbb::blocked_range<std::size_t>(0, blocks, 1),
-                                [&](const oneapi::tbb::blocked_range<std::size_t>& r) {
-                                  for (std::size_t b = r.begin(); b != r.end(); ++b)
-                                    body(b, b * kCompactionBlock, std::min(m, (b + 1) * kCompactionBlock));
-                                });
-    };
-    for_blocks([&](std::size_t b, std::size_t i0, std::size_t i1) {
-      std::size_t k = 0;
-      for (std::size_t i = i0; i < i1; ++i) k += offspring_[i] > 0;  // branch-free: vectorizes
-      block_offsets_[b + 1] = k;
-    });
+    // The resampled set as (distinct ancestor, copy count), in particle order: the resampler
+    // counted each block's ancestors; their offsets in block order, then each block writes its own.
+    const std::size_t blocks = block_offsets_.size() - 1, block = options_.resampling.block_size;
+    const std::span<const std::size_t> per_block = resampler_.distinct_per_block();
     block_offsets_[0] = 0;
-    for (std::size_t b = 0; b < blocks; ++b) block_offsets_[b + 1] += block_offsets_[b];
+    for (std::size_t b = 0; b < blocks; ++b) block_offsets_[b + 1] = block_offsets_[b] + per_block[b];
     const std::size_t distinct = block_offsets_[blocks];
-    {
-      const MutableQuaternionSpan<double> out = ancestors_.mutable_view();
-      const QuaternionSpan<double> in = particles_.view();
-      for_blocks([&](std::size_t b, std::size_t i0, std::size_t i1) {
-        std::size_t k = block_offsets_[b];
-        std::size_t i = i0;
-#if defined(__AVX512F__) && defined(__AVX512VL__)
-        // 8 particles at a time: the ancestors' lanes compress-stored (only they are written).
-        const std::uint32_t* c = offspring_.data();
-        for (; i + 8 <= i1; i += 8) {
-          const __m256i n = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(c + i));
-          const __mmask8 keep = _mm256_cmpneq_epu32_mask(n, _mm256_setzero_si256());
-          _mm512_mask_compressstoreu_pd(out.w.data() + k, keep, _mm512_loadu_pd(in.w.data() + i));
-          _mm512_mask_compressstoreu_pd(out.x.data() + k, keep, _mm512_loadu_pd(in.x.data() + i));
-          _mm512_mask_compressstoreu_pd(out.y.data() + k, keep, _mm512_loadu_pd(in.y.data() + i));
-          _mm512_mask_compressstoreu_pd(out.z.data() + k, keep, _mm512_loadu_pd(in.z.data() + i));
-          _mm512_mask_compressstoreu_pd(multiplicity_.data() + k, keep, _mm512_cvtepu32_pd(n));
-          k += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(keep)));
-        }
-#endif
-        // Branch-free: every particle is written to slot k, which advances past ancestors only;
-        // once the block's ancestors are all written, k would be the next block's first slot, so
-        // the writes go to this block's scratch slot m + b instead.
-        const std::size_t end = block_offsets_[b + 1], scratch = m + b;
-        for (; i < i1; ++i) {
-          const std::size_t d = k < end ? k : scratch;
-          out.w[d] = in.w[i], out.x[d] = in.x[i], out.y[d] = in.y[i], out.z[d] = in.z[i];
-          multiplicity_[d] = static_cast<double>(offspring_[i]);
-          k += offspring_[i] > 0;
-        }
-      });
-    }
+    oneapi::tbb::parallel_for(oneapi::tbb::blocked_range<std::size_t>(0, blocks, 1),
+                              [&](const oneapi::tbb::blocked_range<std::size_t>& range) {
+                                for (std::size_t b = range.begin(); b != range.end(); ++b)
+                                  compact_copied(offspring_.data(), particles_.view(), b * block,
+                                                 std::min(m, (b + 1) * block), block_offsets_[b],
+                                                 block_offsets_[b + 1], m + b, ancestors_.mutable_view(),
+                                                 multiplicity_.data());
+                              });
     s.resampling_seconds = since(t0);
 
     t0 = Clock::now();

@@ -280,6 +280,7 @@ void Resampler::reserve(std::size_t particles, std::size_t offspring) {
   const std::size_t block = options_.block_size;
   cumulative_.reserve(particles);
   blocks_.reserve(block_count(particles, block));
+  distinct_.reserve(block_count(particles, block));
   if (options_.scheme == ResamplingScheme::residual) {
     weights_.reserve(particles);
     counts_.reserve(particles);
@@ -537,30 +538,34 @@ ResamplingSummary Resampler::resample(std::span<const double> log_weights, std::
 
 namespace {
 
-/// counts[i] = N(i) - N(i - 1) (N(-1) = 0) per particle block; N(i) = m from `last` on. Count::chunk,
-/// where present, gives kLanes values of N at once (with top = m: no clamping beyond N's own).
+/// counts[i] = N(i) - N(i - 1) (N(-1) = 0) per particle block, and distinct[b] = the block's
+/// particles with a nonzero count; N(i) = m from `last` on. Count::chunk, where present, gives
+/// kLanes values of N at once (with top = m: no clamping beyond N's own).
 template <class Count>
 void counts_from_cumulative(const Count& N, std::size_t n, std::size_t m, std::span<std::uint32_t> counts,
-                            std::size_t block) {
-  for_each_block(n, block, [&](std::size_t, std::size_t i0, std::size_t i1) {
+                            std::size_t* distinct, std::size_t block) {
+  for_each_block(n, block, [&](std::size_t b, std::size_t i0, std::size_t i1) {
     std::uint32_t* c = counts.data();
     std::uint32_t previous = i0 == 0 ? 0u : static_cast<std::uint32_t>(N(i0 - 1));
-    std::size_t i = i0;
+    std::size_t i = i0, k = 0;
     if constexpr (requires(std::uint32_t* v) { N.chunk(i, m, v); }) {
       alignas(64) std::uint32_t v[kLanes];
       for (; i + kLanes <= i1; i += kLanes) {
         N.chunk(i, m, v);
-        for (std::size_t k = 0; k < kLanes; ++k) {
-          c[i + k] = v[k] - previous;
-          previous = v[k];
+        for (std::size_t l = 0; l < kLanes; ++l) {
+          c[i + l] = v[l] - previous;
+          k += v[l] != previous;
+          previous = v[l];
         }
       }
     }
     for (; i < i1; ++i) {
       const auto v = static_cast<std::uint32_t>(N(i));
       c[i] = v - previous;
+      k += v != previous;
       previous = v;
     }
+    distinct[b] = k;
   });
 }
 
@@ -578,9 +583,18 @@ ResamplingSummary Resampler::offspring_counts(std::span<const double> log_weight
     if (m > kMaxIndex)
       throw std::invalid_argument("resample: " + std::to_string(m) + " offspring; at most 2^32 - 1 are supported");
     ancestors_.resize(m);
-    const ResamplingSummary summary = resample(log_weights, seed, stream, ancestors_);
+    ResamplingSummary summary = resample(log_weights, seed, stream, ancestors_);
     std::fill(counts.begin(), counts.end(), 0u);
     for (const std::uint32_t a : ancestors_) ++counts[a];  // ascending: one sequential pass
+    const std::size_t block = options_.block_size;
+    distinct_.resize(block_count(n, block));
+    for (std::size_t b = 0; b < distinct_.size(); ++b) {
+      const std::size_t i1 = std::min(n, (b + 1) * block);
+      std::size_t k = 0;
+      for (std::size_t i = b * block; i < i1; ++i) k += counts[i] > 0;
+      distinct_[b] = k;
+      summary.distinct += k;
+    }
     return summary;
   }
   if (n == 0) throw std::invalid_argument("resample: no particles (log_weights is empty)");
@@ -600,13 +614,16 @@ ResamplingSummary Resampler::offspring_counts(std::span<const double> log_weight
   const std::size_t last = norm.last;
   const double inv = static_cast<double>(m) / norm.total;
   const double md = static_cast<double>(m);
+  distinct_.resize(block_count(n, block));
   if (scheme == ResamplingScheme::systematic) {
     double u = 0;
     fill_uniform(seed, stream, std::span<double>(&u, 1));
-    counts_from_cumulative(SystematicCount{C, inv, u, md, last, m}, n, m, counts, block);
+    counts_from_cumulative(SystematicCount{C, inv, u, md, last, m}, n, m, counts, distinct_.data(), block);
   } else {
-    counts_from_cumulative(stratified_count(positions_, seed, stream, block, C, inv, last, m), n, m, counts, block);
+    counts_from_cumulative(stratified_count(positions_, seed, stream, block, C, inv, last, m), n, m, counts,
+                           distinct_.data(), block);
   }
+  for (const std::size_t k : distinct_) summary.distinct += k;
   return summary;
 }
 

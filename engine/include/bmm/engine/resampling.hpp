@@ -77,6 +77,9 @@ struct ResamplingSummary {
   double log_total_weight = 0;
   /// Residual: outputs drawn multinomially (R); 0 for the other schemes.
   std::size_t residual_draws = 0;
+  /// offspring_counts(): the particles with at least one copy (the distinct ancestors); 0 from
+  /// resample().
+  std::size_t distinct = 0;
 };
 
 class Resampler {
@@ -104,6 +107,12 @@ class Resampler {
   ResamplingSummary offspring_counts(std::span<const double> log_weights, std::uint64_t seed, std::uint64_t stream,
                                      std::size_t offspring, std::span<std::uint32_t> counts);
 
+  /// After offspring_counts(): per block of options().block_size particles (the last one partial),
+  /// how many have at least one copy; they sum to the summary's `distinct`. What a caller that
+  /// compacts the copied particles block by block needs for the blocks' output offsets, counted in
+  /// the pass that writes the counts instead of a second pass over them.
+  std::span<const std::size_t> distinct_per_block() const { return distinct_; }
+
   const ResamplingOptions& options() const { return options_; }
 
  private:
@@ -130,6 +139,7 @@ class Resampler {
   std::vector<BlockStats> blocks_;
   std::vector<std::uint32_t> ancestors_;  // offspring_counts of multinomial/residual (M')
   std::vector<double> block_sums_;  // multinomial/residual: per-block sums of exponentials
+  std::vector<std::size_t> distinct_;  // offspring_counts: particles with a copy, per block
 };
 
 /// One call with a temporary Resampler (allocates its scratch).
