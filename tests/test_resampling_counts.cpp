@@ -96,6 +96,30 @@ TEST_CASE("offspring_counts is resample() counted: every scheme, M' != M, zero w
   }
 }
 
+TEST_CASE("offspring_counts with zero weights leading, filling and ending blocks") {
+  // The systematic counts finish the prefix sums per element (no stored C): the boundary fix of a
+  // block's leading zero weights, a block of zero weights only and trailing zeros are its edge cases.
+  std::mt19937_64 rng(77);
+  std::vector<double> log_w = random_log_weights(1000, rng, 2.0, 0.0);
+  for (std::size_t i = 0; i < 1000; ++i)
+    if (i < 10 || (i >= 64 && i < 200) || (i >= 256 && i < 260) || i >= 990) log_w[i] = -kInf;
+  log_w[700] = -280.0;  // the max in a later block: the earlier blocks are rescaled
+  for (const std::size_t m : {std::size_t{7}, std::size_t{1000}, std::size_t{5000}}) {
+    CAPTURE(m);
+    Resampler resampler({.scheme = ResamplingScheme::systematic, .block_size = 64});
+    std::vector<std::uint32_t> ancestors(m);
+    resampler.resample(log_w, 5, 1, ancestors);
+    const std::vector<std::uint32_t> expected = histogram(ancestors, log_w.size());
+    for (const int threads : {1, 2}) {
+      std::vector<std::uint32_t> counts(log_w.size(), 99u);
+      tbb::task_arena(threads).execute([&] { resampler.offspring_counts(log_w, 5, 1, m, counts); });
+      CHECK(counts == expected);
+      for (std::size_t i = 0; i < log_w.size(); ++i)
+        if (log_w[i] == -kInf) CHECK(counts[i] == 0);
+    }
+  }
+}
+
 TEST_CASE("offspring_counts allocates nothing after reserve(), on 1 and 2 threads") {
   std::mt19937_64 rng(8);
   const std::vector<double> log_w = random_log_weights(50000, rng, 3.0, 0.1);

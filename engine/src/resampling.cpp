@@ -167,25 +167,57 @@ void ancestors_from_counts(const Count& N, std::size_t last, std::span<std::uint
   });
 }
 
+/// C_i from the block-local prefix sums left by normalize(materialize = false): the affine map and
+/// the boundary fix of the materializing passes, per element (the same operations, the same bits).
+/// The fix applies to a block's leading particles whose C is below the previous block's last C or
+/// equal to the block's offset; later ones are never below the previous C nor equal to the offset
+/// (C is nondecreasing within a block and exceeds the offset past its first positive weight).
+template <class BlockStats>  // Resampler's (private)
+struct UnmaterializedC {
+  const double* local;
+  const BlockStats* blocks;
+  std::size_t block;
+
+  Batch fix(Batch c, const BlockStats& s) const {
+    return xsimd::select(c < Batch(s.previous) || c == Batch(s.offset), Batch(s.previous), c);
+  }
+  Batch at(std::size_t i, Batch local_c) const {
+    const BlockStats& s = blocks[i / block];
+    const Batch c = affine(Batch(s.scale), local_c, Batch(s.offset));
+    return i < block ? c : fix(c, s);
+  }
+  double operator()(std::size_t i) const { return first_lane(at(i, Batch(local[i]))); }
+  /// C_i .. C_{i + kLanes - 1}, all in one block.
+  Batch load(std::size_t i) const { return at(i, Batch::load_unaligned(local + i)); }
+};
+
+/// C_i as stored by normalize(materialize = true).
+struct MaterializedC {
+  const double* C;
+  double operator()(std::size_t i) const { return C[i]; }
+  Batch load(std::size_t i) const { return Batch::load_unaligned(C + i); }
+};
+
 /// Systematic: N(i) = #{j in [0, M') : j + U < s_i} = ceil(s_i - U) clamped to [0, M'] with
 /// s_i - U = C_i M' / W - U rounded once (one fused multiply-add where the CPU has it, so that the
 /// scalar and the vector form, whatever the compiler contracts, agree bit for bit), and M' from
 /// `last` on (rounding must not leave the last outputs without an ancestor).
+template <class Cumulative>
 struct SystematicCount {
-  const double* C;
+  Cumulative C;
   double inv, u, md;
   std::size_t last, m;
 
   static Batch position(Batch c, double inv, double u) { return affine(c, Batch(inv), Batch(-u)); }
   std::size_t operator()(std::size_t i) const {
     if (i >= last) return m;
-    const Batch c = xsimd::min(xsimd::max(xsimd::ceil(position(Batch(C[i]), inv, u)), Batch(0.0)), Batch(md));
+    const Batch c = xsimd::min(xsimd::max(xsimd::ceil(position(Batch(C(i)), inv, u)), Batch(0.0)), Batch(md));
     return static_cast<std::size_t>(first_lane(c));
   }
   void chunk(std::size_t i, std::size_t top, std::uint32_t* n) const {
     alignas(64) static constexpr double iota[] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
     static_assert(kLanes <= 16);
-    const Batch x = xsimd::ceil(position(Batch::load_unaligned(C + i), inv, u));
+    const Batch x = xsimd::ceil(position(C.load(i), inv, u));
     const Batch c = xsimd::min(xsimd::max(x, Batch(0.0)), Batch(md));
     const Batch index = Batch(static_cast<double>(i)) + Batch::load_aligned(iota);
     const Batch v = xsimd::min(xsimd::select(index >= Batch(static_cast<double>(last)), Batch(md), c),
@@ -298,7 +330,7 @@ void Resampler::reserve(std::size_t particles, std::size_t offspring) {
 // The block-local max keeps each block's exponentials in range without a separate pass for the
 // global max; rescaling by exp(block max - max) afterwards is exact up to one rounding.
 Resampler::Normalized Resampler::normalize(std::span<const double> log_weights, bool keep_weights,
-                                           ResamplingSummary& summary) {
+                                           ResamplingSummary& summary, bool materialize) {
   const std::size_t n = log_weights.size();
   const std::size_t block = options_.block_size;
   cumulative_.resize(n);
@@ -380,6 +412,27 @@ Resampler::Normalized Resampler::normalize(std::span<const double> log_weights, 
     running += s.scale * s.total;
     squares += (s.scale * s.scale) * s.squares;
   }
+  summary.effective_sample_size = running * running / squares;
+  if (!materialize) {
+    // What the two passes below would leave at each block's end, block by block: the last C of a
+    // block is boundary-fixed exactly when its whole block is (C is nondecreasing within it).
+    double previous = -kInf;
+    for (std::size_t b = 0; b < blocks_.size(); ++b) {
+      BlockStats& s = blocks_[b];
+      const std::size_t i1 = std::min(n, (b + 1) * block);
+      const double c = first_lane(affine(Batch(s.scale), Batch(C[i1 - 1]), Batch(s.offset)));
+      s.previous = previous;
+      s.last_c = b > 0 && (c < previous || c == s.offset) ? previous : c;
+      previous = s.last_c;
+    }
+    const double total = previous;
+    summary.log_total_weight = top + std::log(total);
+    std::size_t b = 0;
+    while (blocks_[b].last_c < total) ++b;
+    const UnmaterializedC<BlockStats> Cb{C, blocks_.data(), block};
+    const std::size_t i0 = b * block, i1 = std::min(n, i0 + block);
+    return {total, first_true(i0, i1 - 1, [&](std::size_t i) { return Cb(i) >= total; })};
+  }
   for_each_block(n, block, [&](std::size_t b, std::size_t i0, std::size_t i1) {
     const BlockStats& s = blocks_[b];
     if (s.scale == 1.0 && s.offset == 0.0) return;  // the first block holding the max: C is final
@@ -401,7 +454,6 @@ Resampler::Normalized Resampler::normalize(std::span<const double> log_weights, 
 
   // W is read back rather than taken from `running`, so that it is the last C exactly.
   const double total = C[n - 1];
-  summary.effective_sample_size = running * running / squares;
   summary.log_total_weight = top + std::log(total);
   return {total, static_cast<std::size_t>(std::lower_bound(C, C + n, total) - C)};
 }
@@ -466,7 +518,7 @@ ResamplingSummary Resampler::resample(std::span<const double> log_weights, std::
     case ResamplingScheme::systematic: {
       double u = 0;
       fill_uniform(seed, stream, std::span<double>(&u, 1));
-      ancestors_from_counts(SystematicCount{C, inv, u, md, last, m}, last, ancestors, block);
+      ancestors_from_counts(SystematicCount<MaterializedC>{{C}, inv, u, md, last, m}, last, ancestors, block);
       break;
     }
     case ResamplingScheme::stratified:
@@ -550,6 +602,21 @@ void counts_from_cumulative(const Count& N, std::size_t n, std::size_t m, std::s
     std::size_t i = i0, k = 0;
     if constexpr (requires(std::uint32_t* v) { N.chunk(i, m, v); }) {
       alignas(64) std::uint32_t v[kLanes];
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+      if constexpr (kLanes == 8) {
+        // The differences in one register: N shifted up one lane with the previous N in lane 0.
+        __m256i before = _mm256_set1_epi32(static_cast<int>(previous));
+        for (; i + kLanes <= i1; i += kLanes) {
+          N.chunk(i, m, v);
+          const __m256i now = _mm256_load_si256(reinterpret_cast<const __m256i*>(v));
+          const __m256i shifted = _mm256_alignr_epi32(now, before, 7);
+          _mm256_storeu_si256(reinterpret_cast<__m256i*>(c + i), _mm256_sub_epi32(now, shifted));
+          k += static_cast<std::size_t>(__builtin_popcount(_mm256_cmpneq_epu32_mask(now, shifted)));
+          before = now;
+        }
+        previous = static_cast<std::uint32_t>(_mm256_extract_epi32(before, 7));
+      }
+#endif
       for (; i + kLanes <= i1; i += kLanes) {
         N.chunk(i, m, v);
         for (std::size_t l = 0; l < kLanes; ++l) {
@@ -609,7 +676,8 @@ ResamplingSummary Resampler::offspring_counts(std::span<const double> log_weight
   summary.scheme = scheme;
   summary.particles = n;
   summary.offspring = m;
-  const Normalized norm = normalize(log_weights, false, summary);
+  // Systematic counts read C once, so they compute it from the block-local sums (one pass fewer).
+  const Normalized norm = normalize(log_weights, false, summary, scheme != ResamplingScheme::systematic);
   const double* C = cumulative_.data();
   const std::size_t last = norm.last;
   const double inv = static_cast<double>(m) / norm.total;
@@ -618,7 +686,8 @@ ResamplingSummary Resampler::offspring_counts(std::span<const double> log_weight
   if (scheme == ResamplingScheme::systematic) {
     double u = 0;
     fill_uniform(seed, stream, std::span<double>(&u, 1));
-    counts_from_cumulative(SystematicCount{C, inv, u, md, last, m}, n, m, counts, distinct_.data(), block);
+    counts_from_cumulative(SystematicCount<UnmaterializedC<BlockStats>>{{C, blocks_.data(), block}, inv, u, md, last, m}, n, m,
+                           counts, distinct_.data(), block);
   } else {
     counts_from_cumulative(stratified_count(positions_, seed, stream, block, C, inv, last, m), n, m, counts,
                            distinct_.data(), block);

@@ -122,6 +122,8 @@ class Resampler {
     double squares = 0; // block sum of exp(2 (l - max))
     double scale = 0;   // exp(max - global max)
     double offset = 0;  // sum of the scaled totals of the earlier blocks
+    double previous = 0;  // unmaterialized C: the previous block's last C (-inf for block 0)
+    double last_c = 0;    // unmaterialized C: this block's last C
     std::size_t zero = 0;
     bool bad = false;   // a NaN or +inf in the block
   };
@@ -129,7 +131,10 @@ class Resampler {
     double total;             // W = C_{M-1}
     std::size_t last;         // first i with C_i = W: the last particle that can be chosen
   };
-  Normalized normalize(std::span<const double> log_weights, bool keep_weights, ResamplingSummary& summary);
+  /// materialize = false leaves C_i as the block-local prefix sums, with what is needed to finish
+  /// them per element in the block stats (the systematic counts: one pass over C fewer).
+  Normalized normalize(std::span<const double> log_weights, bool keep_weights, ResamplingSummary& summary,
+                       bool materialize = true);
 
   ResamplingOptions options_;
   std::vector<double> cumulative_;  // C_i (M)
