@@ -2,7 +2,11 @@
 // bound of eq. 14 against KL divergences integrated numerically over S^3; the greedy order against a
 // brute-force search; invariants (size, weights, unchanged small mixtures, identical components);
 // the paper's Fig. 2 setting (4-fold symmetric, two components per fold); pruning; determinism.
+#include "bmm/engine/filters.hpp"
 #include "bmm/engine/reduction.hpp"
+#include "bmm/models/measurement_models.hpp"
+#include "bmm/models/mixture_product.hpp"
+#include "bmm/models/mixture_sampling.hpp"
 
 #include "test_support.hpp"
 
@@ -376,6 +380,56 @@ TEST_CASE("negligible weights are removed before merging, never below n_max, and
   }
   CHECK_THROWS_WITH_AS(RunnallsReducer({.negligible_weight = 1.0}), doctest::Contains("negligible_weight = 1 must be in [0, 1)"),
                        std::invalid_argument);
+}
+
+TEST_CASE("the default negligible_weight changes an M+R step's reduction by a negligible KL") {
+  // The M+R filter's own inputs (28-view model times its 10-component posterior, classifier 0.7 on
+  // the seen view): each step's product reduced by the default and by the full greedy
+  // (negligible_weight = 0). What the default removes weighs < n x 1e-9 of the heaviest, and
+  // KL(full || default), a Monte-Carlo mean over 100k samples of the full result, stays below 1e-7
+  // by more than 3 standard errors; the merge costs' sum agrees to 1e-6 relative.
+  ViewModelOptions vo;
+  vo.directions = test::half_sphere_directions(28);
+  const ViewClassificationModel model(vo);
+  MultiplyReduceOptions mo;
+  mo.n_max = 10;
+  mo.reduction.runnalls.negligible_weight = 0;
+  MultiplyReduceFilter filter(mo);
+  MixtureMultiplier multiplier;
+  RunnallsReducer by_default, full({.negligible_weight = 0});
+  BinghamMixture product, a, b;
+  std::size_t removed = 0;
+  const int steps = test::quick_test_mode() ? 8 : 14;
+  for (int t = 0; t < steps; ++t) {
+    CAPTURE(t);
+    std::vector<double> p(28, 0.3 / 27);
+    p[t % 28] = 0.7;
+    const double angle = 0.3 * t;
+    const Quaternion camera = Quaternion(std::cos(angle), std::sin(angle) * 0.6, std::sin(angle) * 0.8, 0).normalized();
+    const BinghamMixture z = model.measurement_mixture(camera, p);
+    multiplier.multiply(filter.posterior(), z, product);
+    by_default.reduce(product, 10, a);
+    full.reduce(product, 10, b);
+    const double heaviest = *std::max_element(product.weights().begin(), product.weights().end());
+    CHECK(by_default.summary().removed_weight <= product.size() * 1e-9 * heaviest);
+    removed += by_default.summary().removed;
+    CHECK(by_default.summary().total_cost == doctest::Approx(full.summary().total_cost).epsilon(1e-6));
+    const std::size_t n = 100000;
+    const QuaternionArray<double> x = sample(b, n, 31 + t);
+    std::vector<double> la(n), lb(n);
+    b.log_density(x.view(), lb);
+    a.log_density(x.view(), la);
+    double sum = 0, squares = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double d = lb[i] - la[i];
+      sum += d;
+      squares += d * d;
+    }
+    const double kl = sum / n, standard_error = std::sqrt(std::max(0.0, squares / n - kl * kl) / n);
+    CHECK(std::abs(kl) + 3 * standard_error < 1e-7);
+    filter.step(z);
+  }
+  CHECK(removed > 0);  // the case is exercised: the later steps' products have negligible components
 }
 
 TEST_CASE("pruning keeps the heaviest, renormalizes, and bounds KL(output || input) by -log(kept weight)") {

@@ -6,6 +6,7 @@
 #include "bmm/models/measurement_models.hpp"
 
 #include "counting_allocator.hpp"
+#include "test_support.hpp"
 
 #include <doctest/doctest.h>
 
@@ -18,18 +19,6 @@
 #include <vector>
 
 namespace {
-
-// 28 training directions over the upper half-sphere (a Fibonacci lattice), as the paper's views.
-std::vector<Eigen::Vector3d> half_sphere_directions(int n) {
-  std::vector<Eigen::Vector3d> d;
-  const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
-  for (int i = 0; i < n; ++i) {
-    const double z = 1 - (i + 0.5) / n;
-    const double r = std::sqrt(1 - z * z);
-    d.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
-  }
-  return d;
-}
 
 /// One view measurement as a perception stage delivers it: the camera orientation and the class
 /// probabilities (peaked on the true view, the rest sharing 20%).
@@ -76,7 +65,7 @@ void check_loop(bmm::OrientationFilter& filter, const bmm::ViewClassificationMod
 }  // namespace
 
 TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step) allocates nothing after its first step") {
-  const std::vector<Eigen::Vector3d> directions = half_sphere_directions(28);
+  const std::vector<Eigen::Vector3d> directions = bmm::test::half_sphere_directions(28);
   bmm::ViewModelOptions vo;
   vo.directions = directions;
   const bmm::ViewClassificationModel model(vo);
