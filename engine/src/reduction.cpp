@@ -346,10 +346,8 @@ struct RunnallsReducer::Workspace {
   /// What a pair's key is: only the merge rule's bound (0), also its curvature bound (1), also its
   /// Jensen-Shannon bound (2), the exact cost (3).
   static constexpr std::uint8_t kExact = 3;
-  /// Pairs refined together (TBB-parallel).
+  /// Pairs refined together.
   static constexpr std::size_t kBatch = 16;
-  /// Exact costs of one level computed TBB-parallel from this many on.
-  static constexpr std::size_t kParallelFits = 8;
   /// Tables of at least this many slots are compacted when half of their slots have died.
   static constexpr std::size_t kCompactFrom = 64;
   static constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -807,20 +805,12 @@ void RunnallsReducer::reduce_components(const BinghamMixture& mixture, std::size
           w.level[id] = 2;
           ++w.batch[k].bounds;
         }
-        auto exact = [&](std::size_t r) {
+        // The fits serially: a level has ~3 (at most kBatch) of ~0.6 us, and handing them to a
+        // second thread measured slower on 2 cores (M+R step reduction 2.85 vs 2.64 ms).
+        for (std::size_t r = 0; r < n_exact; ++r) {
           const std::uint32_t k = w.exact_job[r];
           const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
           w.exact_result[r] = pair_cost_from_eigenvalues(w.weight[a], w.entropy[a], w.weight[b], w.entropy[b], exact_eigen[r], fit);
-        };
-        // The fits in parallel only when there are enough of them to pay for waking a second
-        // thread (a fit is ~0.6 us; a level has ~3 on average); each depends on its own pair only,
-        // so the bits do not depend on the thread count.
-        if (n_exact >= Workspace::kParallelFits) {
-          tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n_exact, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i) exact(i);
-          });
-        } else {
-          for (std::size_t i = 0; i < n_exact; ++i) exact(i);
         }
         for (std::size_t r = 0; r < n_exact; ++r) {  // the table (and its row minima) serially
           const std::uint32_t k = w.exact_job[r];

@@ -59,10 +59,10 @@
 //   bit for bit. Refinements are done in batches (the first up to 16 rows' least pairs before the
 //   first exact cost), level by level: the 4 x 4 eigenvalue problems of a level (Jacobi) 8 at a
 //   time in SIMD lanes (each lane's result depends on its own matrix only: the same bits as alone,
-//   which is what merge_cost computes), the concentration fits TBB-parallel when a level has at
-//   least 8 (a fit is ~0.7 us; a level has ~3 on average, too few to pay for waking a second
-//   thread); which pairs are refined depends on the keys alone, so the result and the counts do
-//   not depend on the thread count. Measured on the M+R step (28-component view measurement x
+//   which is what merge_cost computes), the concentration fits serially (a fit is ~0.6 us; a level
+//   has ~3 on average, at most 16: waking a second thread for them measured slower); which pairs
+//   are refined depends on the keys alone, so the result and the counts do not depend on the
+//   thread count. Measured on the M+R step (28-component view measurement x
 //   10-component prior, 280 -> 10): 1.8k exact costs and ~9k Jensen-Shannon bounds instead of 78k
 //   exact costs (bench/README.md, Engine stages, has the times).
 //   The merge costs telescope: their sum is sum_c W_c H(B_c) - sum_l w_l H(B_l) over the final
