@@ -1,5 +1,5 @@
 // Step latency for embedding: 1,000 consecutive SMC and M+R steps on a generated view-classification
-// sequence (the 28-component model), on 1 and 2 threads. Reports the p50, p99 and max step latency
+// sequence (the 28-component model), on 1 and 2 threads. Reports the p50, p90, p99 and max step latency
 // (wall clock per step, milliseconds) and the heap allocations per step after the first, counted by
 // replacing the global operator new and the C allocation functions for this program.
 //
@@ -83,8 +83,11 @@ void run_sequence(benchmark::State& state, bmm::OrientationFilter& filter) {
   state.counters["steps"] = static_cast<double>(steps);
   state.counters["first_ms"] = latency_ms[0];
   state.counters["p50_ms"] = quantile(0.5);
+  state.counters["p90_ms"] = quantile(0.9);
   state.counters["p99_ms"] = quantile(0.99);
   state.counters["max_ms"] = sorted.back();
+  state.counters["slowest_step"] =
+      static_cast<double>(std::max_element(latency_ms.begin() + 1, latency_ms.end()) - latency_ms.begin());
   state.counters["allocations_per_step"] = static_cast<double>(allocations_after_first) / static_cast<double>(steps - 1);
   state.counters["threads"] = filter.last_summary().threads_used;
 }
