@@ -196,13 +196,14 @@ struct RunnallsOptions {
   /// of the removal <= -log(1 - delta), reported in removed_weight), while the full greedy would
   /// spend most of its work ordering their merges: each costs ~w_l KL, far below the merges that
   /// shape the result, yet they are most of the pairs in a product of mixtures (eq. 13 weights span
-  /// tens to hundreds of decades). Measured on 40 steps of the M+R filter with the 28-view model
-  /// (bench/README.md, "Engine stages"): 5-95 of the 280 products removed per step, removed weight
+  /// ten to hundreds of decades). Measured on 40 steps of the M+R filter with the 28-view model
+  /// (bench/README.md, "Engine stages"): 0-95 of the 280 products removed per step, removed weight
   /// <= 3.4e-9, the sum of merge costs unchanged to 6 digits, KL(result with 1e-15 || result with
   /// 1e-9) <= 7e-9 (Monte Carlo, 2 standard errors), and the reduction of a step 3.8x faster
-  /// (bench_filters: 10.0 -> 2.6 ms; 1.2k exact costs instead of 4.7k). Below ~1e-16 a pair cost
-  /// is rounding noise (log F is computed to ~1e-16 of the heavier partner's weight), so 1e-15
-  /// removes only what the full greedy would order by noise. 0 = the full greedy over every component of positive weight. In [0, 1).
+  /// (bench_filters: 10.0 -> 2.6 ms; 1.2k exact costs per step instead of 4.7k). Below ~1e-16 a
+  /// pair cost is rounding noise (log F is computed to ~1e-16 of the heavier partner's weight), so
+  /// 1e-15 removes only what the full greedy would order by noise. 0 = the full greedy over every
+  /// component of positive weight. In [0, 1).
   double negligible_weight = 1e-9;
   /// The moment-match fit. min_kappa defaults to the normalizer's limit (-1e12) rather than
   /// FitOptions' -1e5, so that merging peaked components (|k| > 1e5, allowed by Bingham) does not
