@@ -7,6 +7,7 @@
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/models/mixture_product.hpp"
 #include "bmm/models/mixture_sampling.hpp"
+#include "bmm/models/synthetic.hpp"
 
 #include "test_support.hpp"
 
@@ -389,7 +390,7 @@ TEST_CASE("the default negligible_weight changes an M+R step's reduction by a ne
   // KL(full || default), a Monte-Carlo mean over 100k samples of the full result, stays below 1e-7
   // by more than 3 standard errors; the merge costs' sum agrees to 1e-6 relative.
   ViewModelOptions vo;
-  vo.directions = test::half_sphere_directions(28);
+  vo.directions = training_view_directions();  // the paper's 28 (synthetic.hpp)
   const ViewClassificationModel model(vo);
   MultiplyReduceOptions mo;
   mo.n_max = 10;

@@ -4,9 +4,9 @@
 // Set BMM_ALLOCATION_TRACE=1 to print a backtrace of every counted allocation (for finding one).
 #include "bmm/engine/filters.hpp"
 #include "bmm/models/measurement_models.hpp"
+#include "bmm/models/synthetic.hpp"
 
 #include "counting_allocator.hpp"
-#include "test_support.hpp"
 
 #include <doctest/doctest.h>
 
@@ -65,7 +65,7 @@ void check_loop(bmm::OrientationFilter& filter, const bmm::ViewClassificationMod
 }  // namespace
 
 TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step) allocates nothing after its first step") {
-  const std::vector<Eigen::Vector3d> directions = bmm::test::half_sphere_directions(28);
+  const std::vector<Eigen::Vector3d> directions = bmm::training_view_directions();  // the paper's 28
   bmm::ViewModelOptions vo;
   vo.directions = directions;
   const bmm::ViewClassificationModel model(vo);

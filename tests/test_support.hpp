@@ -80,18 +80,6 @@ inline bmm::Quaternion axis_angle(double angle, double x, double y, double z) {
 /// True when BMM_TEST_QUICK is set (the sanitizer test presets set it): long statistical tests then run
 /// fewer repetitions, with every per-run check unchanged; what the sanitizers look for (memory and
 /// undefined behaviour) is the same in each repetition.
-/// n directions over the upper half-sphere (a Fibonacci lattice), as the paper's training views.
-inline std::vector<Eigen::Vector3d> half_sphere_directions(int n) {
-  std::vector<Eigen::Vector3d> d;
-  const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
-  for (int i = 0; i < n; ++i) {
-    const double z = 1 - (i + 0.5) / n;
-    const double r = std::sqrt(1 - z * z);
-    d.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
-  }
-  return d;
-}
-
 inline bool quick_test_mode() { return std::getenv("BMM_TEST_QUICK") != nullptr; }
 
 /// Gauss-Legendre nodes and weights on [0, 1] (Newton on the Legendre recurrence).
