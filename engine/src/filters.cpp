@@ -12,6 +12,7 @@
 #endif
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <stdexcept>
 
@@ -31,6 +32,21 @@ std::uint64_t derived_seed(std::uint64_t seed, std::size_t step, int stage) {
 
 enum Stage { kPrior = 0, kResampling = 1, kFit = 2, kSampling = 3 };
 
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+/// For each 8-bit mask, the indices of its set lanes in order, one byte per output lane (the rest
+/// 0): the permutation that moves the kept lanes of 8 to the front.
+constexpr std::array<std::uint64_t, 256> kept_lanes_table() {
+  std::array<std::uint64_t, 256> table{};
+  for (unsigned mask = 0; mask < 256; ++mask) {
+    unsigned out = 0;
+    for (unsigned lane = 0; lane < 8; ++lane)
+      if (mask & (1u << lane)) table[mask] |= std::uint64_t{lane} << (8 * out++);
+  }
+  return table;
+}
+constexpr std::array<std::uint64_t, 256> kKeptLanes = kept_lanes_table();
+#endif
+
 /// The particles i0 .. i1 - 1 with a nonzero copy count, in order, written to out[k0 .. end) with
 /// their counts as multiplicities; `scratch` is a slot of this block's own that takes the writes
 /// past `end` (no other block writes it).
@@ -39,14 +55,16 @@ void compact_copied(const std::uint32_t* counts, QuaternionSpan<double> in, std:
                     double* multiplicity) {
   std::size_t k = k0, i = i0;
 #if defined(__AVX512F__) && defined(__AVX512VL__)
-  // 8 particles at a time while a full 8-lane store stays within the block's output: the kept
-  // lanes' indices compressed once, each array permuted by them and stored whole (lanes past the
-  // kept ones are overwritten by the next store). Measured 14% faster than five compress-stores.
-  const __m512i lanes = _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0);
+  // 8 particles at a time while a full 8-lane store stays within the block's output: each array
+  // permuted by the kept lanes' indices (a table look-up) and stored whole; the lanes past the kept
+  // ones are overwritten by the next store or the loop below. 14% faster than five compress-stores
+  // per 8 in a scratch loop (56.8 vs 65.8 us per 100k, 1 thread), ~25 us of the step's 2-thread
+  // resampling stage. (Not _mm512_maskz_compress_epi64 for the indices: GCC 12 at -O1
+  // -fsanitize=thread drops its zero-masking and the result is wrong there.)
   for (; i + 8 <= i1 && k + 8 <= end; i += 8) {
     const __m256i n = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(counts + i));
     const __mmask8 keep = _mm256_cmpneq_epu32_mask(n, _mm256_setzero_si256());
-    const __m512i index = _mm512_maskz_compress_epi64(keep, lanes);
+    const __m512i index = _mm512_cvtepu8_epi64(_mm_cvtsi64_si128(static_cast<long long>(kKeptLanes[keep])));
     _mm512_storeu_pd(out.w.data() + k, _mm512_permutexvar_pd(index, _mm512_loadu_pd(in.w.data() + i)));
     _mm512_storeu_pd(out.x.data() + k, _mm512_permutexvar_pd(index, _mm512_loadu_pd(in.x.data() + i)));
     _mm512_storeu_pd(out.y.data() + k, _mm512_permutexvar_pd(index, _mm512_loadu_pd(in.y.data() + i)));
