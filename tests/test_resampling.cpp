@@ -295,3 +295,34 @@ TEST_CASE("bad input throws naming the problem") {
                        std::invalid_argument);
   CHECK(ResamplingOptions{}.IsValid());
 }
+
+// The vector pass checks whole registers and the scalar loop the tail: a NaN or +inf must be found in
+// every lane position of every register, in the tail, and in every block.
+TEST_CASE("bad log-weights are found in every lane, register, tail and block") {
+  constexpr std::size_t kBlock = 64;
+  constexpr std::size_t n = 2 * kBlock + 29;  // two whole blocks and a third with a partial register
+  std::vector<double> log_w(n);
+  for (std::size_t i = 0; i < n; ++i) log_w[i] = -0.01 * static_cast<double>(i % 7);
+  log_w[5] = -kInf;
+  std::vector<std::uint32_t> ancestors(n), counts(n);
+  const double bad_values[] = {std::nan(""), -std::nan(""), kInf};
+  for (const ResamplingScheme scheme : kSchemes) {
+    CAPTURE(to_string(scheme));
+    Resampler r({.scheme = scheme, .block_size = kBlock});
+    for (const double bad : bad_values) {
+      const std::string expected = std::isnan(bad) ? "is NaN" : "is +inf";
+      for (std::size_t p = 0; p < n; ++p) {
+        if (p == 5) continue;
+        CAPTURE(p);
+        std::vector<double> w = log_w;
+        w[p] = bad;
+        const std::string name = "log-weight " + std::to_string(p) + " " + expected;
+        CHECK_THROWS_WITH_AS(r.resample(w, 1, 0, ancestors), doctest::Contains(name.c_str()), std::invalid_argument);
+        CHECK_THROWS_WITH_AS(r.offspring_counts(w, 1, 0, n, counts), doctest::Contains(name.c_str()),
+                             std::invalid_argument);
+      }
+    }
+    // Still usable afterwards, and the clean input passes.
+    CHECK_NOTHROW(r.resample(log_w, 1, 0, ancestors));
+  }
+}

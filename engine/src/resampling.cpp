@@ -347,7 +347,8 @@ Resampler::Normalized Resampler::normalize(std::span<const double> log_weights, 
     for (; i + kLanes <= i1; i += kLanes) {
       const Batch x = Batch::load_unaligned(l + i);
       vmax = xsimd::max(vmax, x);
-      vbad += xsimd::select((x != x) || (x == Batch(kInf)), Batch(1.0), Batch(0.0));
+      // isnan, not x != x: xsimd's != is an ordered compare, false for NaN on AVX and AVX-512.
+      vbad += xsimd::select(xsimd::isnan(x) || (x == Batch(kInf)), Batch(1.0), Batch(0.0));
       vzero += xsimd::select(x == Batch(-kInf), Batch(1.0), Batch(0.0));
     }
     alignas(64) double lanes[kLanes];
