@@ -3,7 +3,9 @@
 #include "bmm/engine/filters.hpp"
 #include "bmm/kernels/normalizer.hpp"
 #include "bmm/models/measurement_models.hpp"
+#include "bmm/io/text.hpp"
 #include "json_error.hpp"
+#include "printable.hpp"
 
 #include <nlohmann/json.hpp>
 #include <oneapi/tbb/blocked_range.h>
@@ -473,6 +475,13 @@ using Json = nlohmann::json;
   throw std::invalid_argument(std::string(source) + ": field \"" + std::string(field) + "\": " + what);
 }
 
+// A value for a message, bounded: a scalar as written (cut to 40 bytes), an array or object by its type
+// only (dumping it would copy, and recurse over, whatever the config holds there).
+std::string describe(const Json& v) {
+  if (v.is_array() || v.is_object()) return std::string("an ") + v.type_name();
+  return detail::printable(v.dump(), 40);
+}
+
 const Json& array_field(std::string_view source, std::string_view field, const Json& v) {
   if (!v.is_array()) config_error(source, field, "expected an array, got " + std::string(v.type_name()));
   return v;
@@ -485,7 +494,7 @@ double number(std::string_view source, const std::string& field, const Json& v) 
 
 std::uint64_t count(std::string_view source, const std::string& field, const Json& v) {
   if (!v.is_number_integer() || (v.is_number_integer() && !v.is_number_unsigned() && v.get<std::int64_t>() < 0))
-    config_error(source, field, "expected a non-negative integer, got " + v.dump());
+    config_error(source, field, "expected a non-negative integer, got " + describe(v));
   return v.get<std::uint64_t>();
 }
 
@@ -505,7 +514,7 @@ std::vector<std::size_t> counts(std::string_view source, const std::string& fiel
 }
 
 bool boolean(std::string_view source, const std::string& field, const Json& v) {
-  if (!v.is_boolean()) config_error(source, field, "expected true or false, got " + v.dump());
+  if (!v.is_boolean()) config_error(source, field, "expected true or false, got " + describe(v));
   return v.get<bool>();
 }
 
@@ -517,6 +526,7 @@ constexpr const char* kFields =
 
 SweepGrid read_sweep_config(std::string_view json_text, std::string_view source, const SweepGrid& base,
                             SweepOptions* options, int* table) {
+  io::check_json_depth(json_text, source);  // before parsing: nlohmann's values are recursive
   Json j;
   try {
     j = Json::parse(json_text);
@@ -527,7 +537,7 @@ SweepGrid read_sweep_config(std::string_view json_text, std::string_view source,
   SweepGrid g = base;
   if (j.contains("table")) {
     const std::uint64_t t = count(source, "table", j["table"]);
-    if (t != 1 && t != 3) config_error(source, "table", j["table"].dump() + " is not 1 or 3 (Table I or Table III)");
+    if (t != 1 && t != 3) config_error(source, "table", describe(j["table"]) + " is not 1 or 3 (Table I or Table III)");
     g = t == 1 ? table1_grid() : table3_grid();
     if (table) *table = static_cast<int>(t);
   }
@@ -541,7 +551,7 @@ SweepGrid read_sweep_config(std::string_view json_text, std::string_view source,
       for (const auto& w : v) {
         if (w == "exact") g.product_weights.push_back(true);
         else if (w == "dropped") g.product_weights.push_back(false);
-        else config_error(source, key, w.dump() + " is not \"exact\" or \"dropped\"");
+        else config_error(source, key, describe(w) + " is not \"exact\" or \"dropped\"");
       }
     } else if (key == "gaussian_alpha") {
       array_field(source, key, v);
@@ -559,7 +569,7 @@ SweepGrid read_sweep_config(std::string_view json_text, std::string_view source,
     } else if (key == "kappa") g.kappa = numbers(source, key, v);
     else if (key == "symmetry_folds") {
       const std::uint64_t f = count(source, key, v);
-      if (f < 1 || f > static_cast<std::uint64_t>(kMaxFolds)) config_error(source, key, v.dump() + " is out of range (expected 1 to 1000)");
+      if (f < 1 || f > static_cast<std::uint64_t>(kMaxFolds)) config_error(source, key, describe(v) + " is out of range (expected 1 to 1000)");
       g.symmetry_folds = static_cast<int>(f);
     } else if (key == "symmetry_axis") {
       const std::vector<double> a = numbers(source, key, v);

@@ -1,5 +1,6 @@
 #include "format_number.hpp"
 #include "bmm/io/bingham_json.hpp"
+#include "bingham_json_value.hpp"
 
 #include "bmm/io/text.hpp"
 #include "json_error.hpp"
@@ -57,15 +58,20 @@ const Json& field(const Json& j, const char* name, const std::string& source) {
 
 }  // namespace
 
-Bingham parse_bingham_json(std::string_view text, std::string_view source_view) {
+Bingham parse_bingham_json(std::string_view text, std::string_view source_view, const ReadLimits& limits) {
   const std::string source(source_view);
   if (trim(text).empty()) throw Error(source + ": empty file (expected " + kFormat + ")");
+  check_json_depth(text, source, limits.max_json_depth);
   Json j;
   try {
     j = Json::parse(text);
   } catch (const Json::exception& e) {
     throw Error(source + ": " + detail::json_error_message(e));
   }
+  return bingham_from_json_value(j, source);
+}
+
+Bingham bingham_from_json_value(const nlohmann::json& j, const std::string& source) {
   if (!j.is_object()) throw Error(source + ": expected a JSON object " + kFormat + ", got " + type_name(j));
 
   const Eigen::Vector3d kappa = read_numbers<3>(field(j, "kappa", source), "field \"kappa\"", source);
@@ -90,8 +96,8 @@ Bingham parse_bingham_json(std::string_view text, std::string_view source_view) 
   }
 }
 
-Bingham read_bingham_json(const std::filesystem::path& path) {
-  return parse_bingham_json(read_text_file(path), path.string());
+Bingham read_bingham_json(const std::filesystem::path& path, const ReadLimits& limits) {
+  return parse_bingham_json(read_text_file(path, limits), path.string(), limits);
 }
 
 std::string format_bingham_json(const Bingham& b, const ExtraFields& extra) {

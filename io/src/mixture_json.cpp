@@ -3,6 +3,7 @@
 
 #include "bmm/io/bingham_json.hpp"
 #include "bmm/io/text.hpp"
+#include "bingham_json_value.hpp"
 #include "json_error.hpp"
 
 #include <nlohmann/json.hpp>
@@ -81,8 +82,9 @@ std::vector<double> exact_sum_weights(std::span<const double> weights) {
   return w;
 }
 
-BinghamMixture parse_mixture_json(std::string_view text, std::string_view source_view) {
+BinghamMixture parse_mixture_json(std::string_view text, std::string_view source_view, const ReadLimits& limits) {
   const std::string source(source_view);
+  check_json_depth(text, source, limits.max_json_depth);
   Json j;
   try {
     j = Json::parse(text);
@@ -113,9 +115,9 @@ BinghamMixture parse_mixture_json(std::string_view text, std::string_view source
     if (!(std::isfinite(weight) && weight >= 0))
       throw Error(where + ": field \"weight\" is " + format_double(weight) + " (expected a finite number >= 0)");
     weights.push_back(weight);
-    // The Bingham fields by the Bingham reader (same rules and messages), its source naming the component.
-    // nlohmann writes doubles in shortest round-trip form, so nothing is lost in between.
-    binghams.push_back(parse_bingham_json(c.dump(), where));
+    // The Bingham fields by the Bingham reader (same rules and messages), its source naming the component;
+    // on the parsed value (other fields of the component, however large, are neither copied nor dumped).
+    binghams.push_back(bingham_from_json_value(c, where));
   }
   const double sum = sum_of(weights);
   if (!(std::abs(sum - 1) <= BinghamMixture::kWeightSumTolerance))
@@ -129,8 +131,8 @@ BinghamMixture parse_mixture_json(std::string_view text, std::string_view source
   }
 }
 
-BinghamMixture read_mixture_json(const std::filesystem::path& path) {
-  return parse_mixture_json(read_text_file(path), path.string());
+BinghamMixture read_mixture_json(const std::filesystem::path& path, const ReadLimits& limits) {
+  return parse_mixture_json(read_text_file(path, limits), path.string(), limits);
 }
 
 std::string format_mixture_json(const BinghamMixture& mixture) {

@@ -20,10 +20,12 @@ constexpr std::string_view kHeaderForm = "w,x,y,z or w,x,y,z,weight (any order)"
 
 std::string format_double(double v) { return detail::format_number(v, 10); }
 
-// Splits on ',' and trims each field.
-void split_fields(std::string_view line, std::vector<std::string_view>& fields) {
+// Splits on ',' and trims each field; stops after max_fields + 1 fields (enough to tell that there are
+// too many), so that a line of millions of commas costs no memory.
+void split_fields(std::string_view line, std::vector<std::string_view>& fields, std::size_t max_fields) {
   fields.clear();
   for (std::size_t start = 0;;) {
+    if (fields.size() > max_fields) return;
     const auto comma = line.find(',', start);
     fields.push_back(trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
     if (comma == std::string_view::npos) return;
@@ -42,7 +44,7 @@ std::string_view next_line(std::string_view text, std::size_t& pos) {
 
 }  // namespace
 
-SampleSet parse_samples_csv(std::string_view text, std::string_view source_view) {
+SampleSet parse_samples_csv(std::string_view text, std::string_view source_view, const ReadLimits& limits) {
   const std::string source(source_view);
   if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // UTF-8 byte-order mark
   if (trim(text).empty()) throw Error(source + ": empty file (expected a header line " + std::string(kHeaderForm) + ")");
@@ -56,7 +58,10 @@ SampleSet parse_samples_csv(std::string_view text, std::string_view source_view)
   const std::string_view header_line = next_line(text, pos);
   if (trim(header_line).empty())
     throw Error(at(1) + "blank line where the header was expected (" + std::string(kHeaderForm) + ")");
-  split_fields(header_line, fields);
+  split_fields(header_line, fields, limits.max_csv_columns);
+  if (fields.size() > limits.max_csv_columns)
+    throw Error(at(1) + "header: more than " + std::to_string(limits.max_csv_columns) + " columns (the limit; expected " +
+                std::string(kHeaderForm) + ")");
   std::array<int, 5> column{-1, -1, -1, -1, -1};
   for (std::size_t f = 0; f < fields.size(); ++f) {
     std::size_t c = 0;
@@ -93,10 +98,10 @@ SampleSet parse_samples_csv(std::string_view text, std::string_view source_view)
     }
     if (first_blank != 0)
       throw Error(at(first_blank) + "blank line inside the data (only trailing blank lines are allowed)");
-    split_fields(line, fields);
+    split_fields(line, fields, n_fields);
     if (fields.size() != n_fields)
       throw Error(at(line_number) + "expected " + std::to_string(n_fields) + " fields (" + header_text + "), got " +
-                  std::to_string(fields.size()));
+                  std::to_string(fields.size() > n_fields ? csv_field_count(line) : fields.size()));
     for (std::size_t c = 0; c < (weighted ? 5u : 4u); ++c) {
       const std::string_view cell = fields[static_cast<std::size_t>(column[c])];
       const auto parsed = parse_double(cell);
@@ -119,8 +124,8 @@ SampleSet parse_samples_csv(std::string_view text, std::string_view source_view)
   return set;
 }
 
-SampleSet read_samples_csv(const std::filesystem::path& path) {
-  return parse_samples_csv(read_text_file(path), path.string());
+SampleSet read_samples_csv(const std::filesystem::path& path, const ReadLimits& limits) {
+  return parse_samples_csv(read_text_file(path, limits), path.string(), limits);
 }
 
 namespace {

@@ -75,8 +75,8 @@ std::string check_increasing(bool first, std::uint64_t previous, std::uint64_t v
 
 class CsvReader {
  public:
-  CsvReader(std::string_view text, std::string_view source, std::string header_form)
-      : text_(text), source_(source), header_form_(std::move(header_form)) {
+  CsvReader(std::string_view text, std::string_view source, std::string header_form, const ReadLimits& limits)
+      : text_(text), source_(source), header_form_(std::move(header_form)), max_columns_(limits.max_csv_columns) {
     if (text_.substr(0, 3) == "\xEF\xBB\xBF") text_.remove_prefix(3);  // UTF-8 byte-order mark
     if (trim(text_).empty()) throw Error(source_ + ": empty file (expected a header line " + header_form_ + ")");
   }
@@ -92,7 +92,10 @@ class CsvReader {
     const std::string_view line = next_line();
     line_number_ = 1;
     if (trim(line).empty()) throw Error(at() + "blank line where the header was expected (" + header_form_ + ")");
-    split(line);
+    split(line, max_columns_);
+    if (fields_.size() > max_columns_)
+      throw Error(at() + "header: more than " + std::to_string(max_columns_) + " columns (the limit; expected " +
+                  header_form_ + ")");
     return fields_;
   }
 
@@ -129,7 +132,7 @@ class CsvReader {
       }
       if (first_blank_ != 0)
         throw Error(at(first_blank_) + "blank line inside the data (only trailing blank lines are allowed)");
-      split(line);
+      split(line, names.size());
       if (fields_.size() < names.size())
         throw Error(at() + "column " + in_quotes(names[fields_.size()]) + ": missing (expected " +
                     std::to_string(names.size()) + " fields: " + header_form_ + "; got " +
@@ -176,10 +179,12 @@ class CsvReader {
     return line;
   }
 
-  // Splits on ',' and trims each field.
-  void split(std::string_view line) {
+  // Splits on ',' and trims each field; stops after max_fields + 1 fields (enough to tell that there
+  // are too many), so that a line of millions of commas costs no memory.
+  void split(std::string_view line, std::size_t max_fields) {
     fields_.clear();
     for (std::size_t start = 0;;) {
+      if (fields_.size() > max_fields) return;
       const auto comma = line.find(',', start);
       fields_.push_back(
           trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
@@ -195,6 +200,7 @@ class CsvReader {
   std::size_t line_number_ = 0;
   std::size_t first_blank_ = 0;  // line of the first blank line after the data, 0 if none yet
   std::size_t rows_ = 0;
+  std::size_t max_columns_;
   std::vector<std::string_view> fields_;
 };
 
@@ -216,9 +222,9 @@ std::string columns_range(std::string_view first, std::string_view last) {
 
 // --- readers --------------------------------------------------------------------------------------
 
-RotationSequence parse_rotation_sequence_csv(std::string_view text, std::string_view source) {
+RotationSequence parse_rotation_sequence_csv(std::string_view text, std::string_view source, const ReadLimits& limits) {
   const std::vector<std::string> names(kRotationColumns.begin(), kRotationColumns.end());
-  CsvReader csv(text, source, join(names));
+  CsvReader csv(text, source, join(names), limits);
   csv.expect_header(names);
   RotationSequence seq;
   while (csv.next_row(names)) {
@@ -237,8 +243,8 @@ RotationSequence parse_rotation_sequence_csv(std::string_view text, std::string_
   return seq;
 }
 
-ViewSequence parse_view_sequence_csv(std::string_view text, std::string_view source) {
-  CsvReader csv(text, source, "view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1}");
+ViewSequence parse_view_sequence_csv(std::string_view text, std::string_view source, const ReadLimits& limits) {
+  CsvReader csv(text, source, "view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1}", limits);
   // D from the header: everything after cam_z must be p_0, p_1, ... in order, at least p_0.
   const std::size_t fields = csv.header().size();
   const std::size_t D = fields > kViewColumns.size() ? fields - kViewColumns.size() : 0;
@@ -276,9 +282,9 @@ ViewSequence parse_view_sequence_csv(std::string_view text, std::string_view sou
   return seq;
 }
 
-std::vector<Eigen::Vector3d> parse_directions_csv(std::string_view text, std::string_view source) {
+std::vector<Eigen::Vector3d> parse_directions_csv(std::string_view text, std::string_view source, const ReadLimits& limits) {
   const std::vector<std::string> names(kDirectionColumns.begin(), kDirectionColumns.end());
-  CsvReader csv(text, source, join(names));
+  CsvReader csv(text, source, join(names), limits);
   csv.expect_header(names);
   std::vector<Eigen::Vector3d> directions;
   while (csv.next_row(names)) {
@@ -292,16 +298,16 @@ std::vector<Eigen::Vector3d> parse_directions_csv(std::string_view text, std::st
   return directions;
 }
 
-RotationSequence read_rotation_sequence_csv(const std::filesystem::path& path) {
-  return parse_rotation_sequence_csv(read_text_file(path), path.string());
+RotationSequence read_rotation_sequence_csv(const std::filesystem::path& path, const ReadLimits& limits) {
+  return parse_rotation_sequence_csv(read_text_file(path, limits), path.string(), limits);
 }
 
-ViewSequence read_view_sequence_csv(const std::filesystem::path& path) {
-  return parse_view_sequence_csv(read_text_file(path), path.string());
+ViewSequence read_view_sequence_csv(const std::filesystem::path& path, const ReadLimits& limits) {
+  return parse_view_sequence_csv(read_text_file(path, limits), path.string(), limits);
 }
 
-std::vector<Eigen::Vector3d> read_directions_csv(const std::filesystem::path& path) {
-  return parse_directions_csv(read_text_file(path), path.string());
+std::vector<Eigen::Vector3d> read_directions_csv(const std::filesystem::path& path, const ReadLimits& limits) {
+  return parse_directions_csv(read_text_file(path, limits), path.string(), limits);
 }
 
 // --- writers --------------------------------------------------------------------------------------

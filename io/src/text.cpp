@@ -5,6 +5,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -93,18 +99,126 @@ struct FileCloser {
 };
 }  // namespace
 
-std::string read_text_file(const std::filesystem::path& path) {
-  const std::string name = path.string();
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw Error(name + ": is a directory, expected a file");
-  std::unique_ptr<std::FILE, FileCloser> file(std::fopen(name.c_str(), "rb"));
-  if (!file) throw Error(name + ": cannot open (" + std::strerror(errno) + ")");
+namespace {
+
+std::string limit_message(std::string_view source, const ReadLimits& limits) {
+  return std::string(source) + ": larger than the input limit of " + std::to_string(limits.max_bytes) + " bytes (" +
+         std::string(limits.max_bytes_name) + " raises it)";
+}
+
+std::string seconds_text(std::chrono::milliseconds wait) {
+  const auto ms = wait.count();
+  if (ms % 1000 == 0) return std::to_string(ms / 1000) + " s";
+  return std::to_string(ms) + " ms";
+}
+
+struct FdCloser {
+  int fd = -1;
+  ~FdCloser() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+// Reads `fd` to its end, refusing more than limits.max_bytes. The string grows by doubling but never
+// past the limit, so memory stays within it whatever the input. `size_hint` (a regular file's size)
+// is reserved up front.
+std::string read_all(int fd, std::string_view source, const ReadLimits& limits, std::uint64_t size_hint) {
   std::string text;
+  if (size_hint > 0) text.reserve(static_cast<std::size_t>(size_hint));
   char buffer[1 << 16];
-  std::size_t n;
-  while ((n = std::fread(buffer, 1, sizeof buffer, file.get())) > 0) text.append(buffer, n);
-  if (std::ferror(file.get())) throw Error(name + ": read error (" + std::strerror(errno) + ")");
-  return text;
+  for (;;) {
+    const ssize_t n = ::read(fd, buffer, sizeof buffer);
+    if (n == 0) return text;
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw Error(std::string(source) + ": read error (" + std::strerror(errno) + ")");
+    }
+    const auto got = static_cast<std::uint64_t>(n);
+    if (got > limits.max_bytes || text.size() > limits.max_bytes - got) throw Error(limit_message(source, limits));
+    if (text.size() + got > text.capacity()) {
+      const std::uint64_t doubled = std::max<std::uint64_t>(2 * std::uint64_t{text.capacity()}, text.size() + got);
+      text.reserve(static_cast<std::size_t>(std::min<std::uint64_t>(doubled, limits.max_bytes)));
+    }
+    text.append(buffer, static_cast<std::size_t>(n));
+  }
+}
+
+}  // namespace
+
+std::string read_text_file(const std::filesystem::path& path, const ReadLimits& limits) {
+  const std::string name = path.string();
+  // O_NONBLOCK: opening a FIFO for reading must not wait for a writer (the wait is poll's, below).
+  FdCloser file{::open(name.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY)};
+  if (file.fd < 0) {
+    const int open_errno = errno;
+    struct stat st {};
+    // A socket cannot be opened (ENXIO): named as the device it is, not as a missing file.
+    if (::stat(name.c_str(), &st) == 0 && S_ISSOCK(st.st_mode)) throw Error(name + ": is a device, expected a file");
+    if (open_errno == EISDIR) throw Error(name + ": is a directory, expected a file");
+    throw Error(name + ": cannot open (" + std::strerror(open_errno) + ")");
+  }
+  struct stat st {};
+  if (::fstat(file.fd, &st) != 0) throw Error(name + ": cannot open (" + std::strerror(errno) + ")");
+  if (S_ISDIR(st.st_mode)) throw Error(name + ": is a directory, expected a file");
+  if (S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) || S_ISSOCK(st.st_mode))
+    throw Error(name + ": is a device, expected a file");
+  std::uint64_t size_hint = 0;
+  if (S_ISREG(st.st_mode)) {
+    if (static_cast<std::uint64_t>(st.st_size) > limits.max_bytes) throw Error(limit_message(name, limits));
+    size_hint = static_cast<std::uint64_t>(st.st_size);
+  } else if (S_ISFIFO(st.st_mode)) {
+    // Without a writer a FIFO reports nothing (no POLLHUP until one has opened and closed it): wait for
+    // data or a writer's end at most fifo_wait, then read it as a blocking stream.
+    pollfd p{file.fd, POLLIN, 0};
+    const auto deadline = std::chrono::steady_clock::now() + limits.fifo_wait;
+    for (;;) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      const int ready = ::poll(&p, 1, static_cast<int>(std::clamp<std::int64_t>(left.count(), 0, INT32_MAX)));
+      if (ready > 0) break;
+      if (ready < 0 && errno != EINTR) throw Error(name + ": read error (" + std::strerror(errno) + ")");
+      if (ready == 0) throw Error(name + ": no writer (or no data) on the FIFO after " + seconds_text(limits.fifo_wait));
+    }
+  }
+  // Blocking reads from here on (a FIFO's writer may be slow; it has shown up).
+  const int flags = ::fcntl(file.fd, F_GETFL);
+  if (flags >= 0) (void)::fcntl(file.fd, F_SETFL, flags & ~O_NONBLOCK);
+  return read_all(file.fd, name, limits, size_hint);
+}
+
+std::string read_text_fd(int fd, std::string_view source, const ReadLimits& limits) {
+  struct stat st {};
+  std::uint64_t size_hint = 0;
+  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode)) {
+    const auto offset = ::lseek(fd, 0, SEEK_CUR);
+    const std::uint64_t left = offset >= 0 && st.st_size > offset ? static_cast<std::uint64_t>(st.st_size - offset) : 0;
+    if (left > limits.max_bytes) throw Error(limit_message(source, limits));
+    size_hint = left;
+  }
+  return read_all(fd, source, limits, size_hint);
+}
+
+void check_json_depth(std::string_view json_text, std::string_view source, std::size_t max_depth) {
+  std::size_t depth = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < json_text.size(); ++i) {
+    const char c = json_text[i];
+    if (in_string) {
+      if (c == '\\') ++i;  // the escaped character cannot end the string
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > max_depth)
+        throw Error(std::string(source) + ": JSON nested deeper than " + std::to_string(max_depth) + " levels at byte " +
+                    std::to_string(i + 1));
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+}
+
+std::size_t csv_field_count(std::string_view line) {
+  return static_cast<std::size_t>(std::count(line.begin(), line.end(), ',')) + 1;
 }
 
 void write_text_file(const std::filesystem::path& path, std::string_view text) {
@@ -179,7 +293,8 @@ void format_value(const Json& j, int indent, std::string& out) {
 
 }  // namespace
 
-std::string format_json(std::string_view json_text) {
+std::string format_json(std::string_view json_text, std::size_t max_depth) {
+  check_json_depth(json_text, "format_json", max_depth);  // format_value recurses once per level
   Json j;
   try {
     j = Json::parse(json_text);

@@ -4,9 +4,9 @@
 #include "bmm/io/text.hpp"
 
 #include <cstddef>
+#include <cstdlib>
 #include <cstdio>
 #include <iostream>
-#include <iterator>
 #include <stdexcept>
 
 namespace bmm::cli {
@@ -48,14 +48,32 @@ std::string format_number(double v) {
   return buffer;
 }
 
+io::ReadLimits input_limits() {
+  io::ReadLimits limits;
+  limits.max_bytes_name = kMaxInputBytesVariable;
+  const char* value = std::getenv(kMaxInputBytesVariable);
+  if (value == nullptr) return limits;
+  const std::string text = value;
+  const auto parsed = io::parse_uint64(text);
+  if (!parsed)
+    throw std::invalid_argument(std::string(kMaxInputBytesVariable) + ": " +
+                                io::describe_parse_failure(parsed.status, text, "a number of bytes") +
+                                " (expected 1 to " + std::to_string(kMaxInputBytesLimit) + ")");
+  if (parsed.value < 1 || parsed.value > kMaxInputBytesLimit)
+    throw std::invalid_argument(std::string(kMaxInputBytesVariable) + ": " + text + " is out of range (expected 1 to " +
+                                std::to_string(kMaxInputBytesLimit) + " bytes)");
+  limits.max_bytes = parsed.value;
+  return limits;
+}
+
 Input read_input(const std::string& path) {
-  if (path != "-") return {io::read_text_file(path), path};
+  const io::ReadLimits limits = input_limits();
+  if (path != "-") return {io::read_text_file(path, limits), path};
   static bool stdin_used = false;
   if (stdin_used) throw std::invalid_argument("'-' (standard input) can be given only once");
   stdin_used = true;
-  std::string text(std::istreambuf_iterator<char>(std::cin), {});
-  if (std::cin.bad()) throw std::runtime_error("<stdin>: read error");
-  return {std::move(text), "<stdin>"};
+  // read(2) on descriptor 0, not std::cin: bounded by the limit (std::cin is not used elsewhere).
+  return {io::read_text_fd(0, "<stdin>", limits), "<stdin>"};
 }
 
 Bingham read_bingham(const std::string& path) {

@@ -1,6 +1,7 @@
 #pragma once
 // Pieces shared by the bmm subcommands: how a subcommand is registered, strict option parsing,
 // reading inputs ("-" = standard input) and writing JSON / CSV to standard output.
+#include "bmm/io/text.hpp"
 #include "bmm/models/bingham.hpp"
 
 #include <CLI/CLI.hpp>
@@ -55,7 +56,16 @@ struct Input {
   std::string text;
   std::string source;
 };
-/// The file at `path`, or all of standard input for "-" (allowed once per run).
+/// The environment variable that sets the size limit of every input (decimal bytes, 1 to
+/// kMaxInputBytesLimit; default io::ReadLimits::max_bytes, 1 GiB).
+inline constexpr const char* kMaxInputBytesVariable = "BMM_MAX_INPUT_BYTES";
+inline constexpr std::uint64_t kMaxInputBytesLimit = std::uint64_t{1} << 40;
+/// io::ReadLimits with max_bytes from BMM_MAX_INPUT_BYTES if set; throws std::invalid_argument naming
+/// the variable for a value that is not a decimal integer in range.
+io::ReadLimits input_limits();
+/// The file at `path`, or all of standard input for "-" (allowed once per run), within input_limits():
+/// a directory, a device or a socket is refused, a FIFO waits at most 10 s for a writer, and no more
+/// than the limit is read (io::read_text_file, io::read_text_fd).
 Input read_input(const std::string& path);
 Bingham read_bingham(const std::string& path);
 /// Throws before anything is read if "-" appears more than once among `paths`.

@@ -35,6 +35,7 @@ struct EgiArgs {
 /// A mixture from mixture JSON (has "components") or a one-component mixture from Bingham JSON.
 BinghamMixture read_distribution(const std::string& path) {
   const Input input = read_input(path);
+  io::check_json_depth(input.text, input.source);
   const auto j = nlohmann::json::parse(input.text, nullptr, /*allow_exceptions=*/false);
   if (j.is_object() && j.contains("components")) return io::parse_mixture_json(input.text, input.source);
   // Also reports syntax errors with line and column.

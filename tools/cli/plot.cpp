@@ -56,6 +56,12 @@ Series read_csv_series(const Input& input) {
     text.remove_prefix(nl == std::string_view::npos ? text.size() : nl + 1);
     ++line_no;
     if (line.empty()) continue;
+    // Counted before the split: a line of millions of commas is refused without a field each.
+    const io::ReadLimits limits;
+    if (const std::size_t n = io::csv_field_count(line); n > limits.max_csv_columns || (columns != 0 && n != columns))
+      throw std::invalid_argument(input.source + ":" + std::to_string(line_no) + ": " + std::to_string(n) +
+                                  (columns == 0 ? " fields in the header (at most " + std::to_string(limits.max_csv_columns) + ")"
+                                                : " fields (expected " + std::to_string(columns) + ", as in the header)"));
     const auto fields = split_commas(line);
     // FILE:LINE as every CSV reader of the library writes it.
     const std::string where = input.source + ":" + std::to_string(line_no);
@@ -82,6 +88,7 @@ Series read_csv_series(const Input& input) {
 
 // A `bmm synth` truth.json: its per-view measurement errors.
 Series read_truth_series(const Input& input) {
+  io::check_json_depth(input.text, input.source);
   const auto j = nlohmann::json::parse(input.text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) throw std::invalid_argument(input.source + ": not valid JSON");
   if (!j.is_object() || !j.contains("measurements") || !j["measurements"].is_array())

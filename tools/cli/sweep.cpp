@@ -58,6 +58,7 @@ Quaternion unit_quaternion(const std::vector<double>& v, const std::string& what
 // The "orientation" of a truth.json written by `bmm synth valve|control|filter`.
 Quaternion read_truth_file(const std::string& path) {
   const Input input = read_input(path);
+  io::check_json_depth(input.text, input.source);
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(input.text);

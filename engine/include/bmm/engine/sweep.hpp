@@ -125,6 +125,7 @@ struct SweepOptions {
 /// "table" (1 or 3) replaces `base` by table1_grid() / table3_grid() (and is stored in `*table`) before
 /// the other fields apply, wherever it stands. Unknown fields, wrong types and invalid values throw
 /// std::invalid_argument naming the field ("`source`: field \"kapa\": unknown field (expected one of ...)").
+/// JSON nested deeper than 64 levels is refused before it is parsed (io::check_json_depth).
 SweepGrid read_sweep_config(std::string_view json_text, std::string_view source, const SweepGrid& base,
                             SweepOptions* options = nullptr, int* table = nullptr);
 

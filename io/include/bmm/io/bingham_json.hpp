@@ -8,6 +8,7 @@
 // "mode" (= v4) and "logF" (log of the normalization constant F(K), area of S^3 included) for
 // readers that want them, and writes every double in shortest round-trip form (read back exactly).
 #include "bmm/io/error.hpp"
+#include "bmm/io/text.hpp"
 #include "bmm/models/bingham.hpp"
 
 #include <filesystem>
@@ -23,9 +24,10 @@ namespace bmm::io {
 /// a field of the wrong shape ("field \"kappa\" must be an array of 3 numbers, got 2"), a non-finite
 /// number, a column that is not a unit quaternion ("V[2] has norm 1.3"; V[i] is 0-based, so V[3]
 /// is the mode), or what the Bingham constructor rejects (k_i > 0, V not orthonormal).
-Bingham parse_bingham_json(std::string_view text, std::string_view source = "<string>");
-/// read_text_file + parse_bingham_json with the path as the source.
-Bingham read_bingham_json(const std::filesystem::path& path);
+Bingham parse_bingham_json(std::string_view text, std::string_view source = "<string>", const ReadLimits& limits = {});
+/// read_text_file + parse_bingham_json with the path as the source. Both refuse JSON nested deeper than
+/// limits.max_json_depth before parsing it ("SOURCE: JSON nested deeper than 64 levels at byte N").
+Bingham read_bingham_json(const std::filesystem::path& path, const ReadLimits& limits = {});
 
 /// Extra top-level numbers appended after the Bingham fields (e.g. {"log_integral", -2.98}).
 using ExtraFields = std::vector<std::pair<std::string, double>>;

@@ -17,6 +17,7 @@
 // same bytes (format(parse(text)) == text for every text format_mixture_json wrote). Kappas and bases
 // round-trip exactly as in bingham_json.
 #include "bmm/io/error.hpp"
+#include "bmm/io/text.hpp"
 #include "bmm/models/mixture.hpp"
 
 #include <filesystem>
@@ -34,9 +35,10 @@ namespace bmm::io {
 /// a V column that is not a unit quaternion ("components[0]: V[2] has norm 1.3"), a Bingham the
 /// constructor rejects ("components[0]: Bingham: ..."), or weights not summing to 1 ("field
 /// \"weight\": the weights of the 3 components sum to 0.9 (expected 1 within 1e-09)").
-BinghamMixture parse_mixture_json(std::string_view text, std::string_view source = "<string>");
-/// read_text_file + parse_mixture_json with the path as the source.
-BinghamMixture read_mixture_json(const std::filesystem::path& path);
+BinghamMixture parse_mixture_json(std::string_view text, std::string_view source = "<string>", const ReadLimits& limits = {});
+/// read_text_file + parse_mixture_json with the path as the source. Both refuse JSON nested deeper than
+/// limits.max_json_depth before parsing it ("SOURCE: JSON nested deeper than 64 levels at byte N").
+BinghamMixture read_mixture_json(const std::filesystem::path& path, const ReadLimits& limits = {});
 
 /// The weights as the writer writes them: `weights` with a left-to-right double sum of exactly 1.
 /// Unchanged if it already is; otherwise the largest weight (the first of equals) is moved by a few

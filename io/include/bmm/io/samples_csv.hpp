@@ -7,6 +7,7 @@
 // Fields may carry surrounding spaces or tabs, lines may end in CRLF, blank lines may follow the
 // data (not interrupt it). Numbers are parsed strictly (std::from_chars, the whole field).
 #include "bmm/io/error.hpp"
+#include "bmm/io/text.hpp"
 #include "bmm/kernels/soa.hpp"
 
 #include <filesystem>
@@ -30,10 +31,11 @@ struct SampleSet {
 
 /// Parses sample CSV text; `source` names it in error messages. Throws io::Error as
 /// "SOURCE:LINE: column \"y\": 'abc' is not a number" (also: wrong field count, NaN/Inf, non-unit
-/// quaternion, negative weight, bad or missing header, empty input, no data rows).
-SampleSet parse_samples_csv(std::string_view text, std::string_view source = "<string>");
+/// quaternion, negative weight, bad or missing header, empty input, no data rows; a header of more than
+/// limits.max_csv_columns fields, refused before it is split).
+SampleSet parse_samples_csv(std::string_view text, std::string_view source = "<string>", const ReadLimits& limits = {});
 /// read_text_file + parse_samples_csv with the path as the source.
-SampleSet read_samples_csv(const std::filesystem::path& path);
+SampleSet read_samples_csv(const std::filesystem::path& path, const ReadLimits& limits = {});
 
 /// Header "w,x,y,z" (",weight" if `weights` is non-empty; then it must have one per sample), then
 /// one line per sample with 17 significant digits (exact round trip).

@@ -17,6 +17,7 @@
 // field; NaN and Inf rejected). Every reader throws io::Error (a std::invalid_argument) naming the
 // first problem as "SOURCE:LINE: column \"w\": 'abc' is not a number".
 #include "bmm/io/error.hpp"
+#include "bmm/io/text.hpp"
 #include "bmm/kernels/quaternion.hpp"
 
 #include <Eigen/Core>
@@ -59,15 +60,20 @@ struct ViewSequence {
 inline constexpr double kSequenceProbabilitySumTolerance = 1e-6;
 inline constexpr double kDirectionNormTolerance = 1e-6;
 
-/// Parse CSV text; `source` names it in the messages (a file name, or a label for strings).
-RotationSequence parse_rotation_sequence_csv(std::string_view text, std::string_view source = "<string>");
-ViewSequence parse_view_sequence_csv(std::string_view text, std::string_view source = "<string>");
-std::vector<Eigen::Vector3d> parse_directions_csv(std::string_view text, std::string_view source = "<string>");
+/// Parse CSV text; `source` names it in the messages (a file name, or a label for strings). A line of
+/// more than limits.max_csv_columns fields is refused before it is split ("SOURCE:1: header: more than
+/// 4096 columns (the limit; ...)"); a data line is split no further than one field past the header's.
+RotationSequence parse_rotation_sequence_csv(std::string_view text, std::string_view source = "<string>",
+                                             const ReadLimits& limits = {});
+ViewSequence parse_view_sequence_csv(std::string_view text, std::string_view source = "<string>",
+                                     const ReadLimits& limits = {});
+std::vector<Eigen::Vector3d> parse_directions_csv(std::string_view text, std::string_view source = "<string>",
+                                                  const ReadLimits& limits = {});
 
 /// read_text_file + parse with the path as the source.
-RotationSequence read_rotation_sequence_csv(const std::filesystem::path& path);
-ViewSequence read_view_sequence_csv(const std::filesystem::path& path);
-std::vector<Eigen::Vector3d> read_directions_csv(const std::filesystem::path& path);
+RotationSequence read_rotation_sequence_csv(const std::filesystem::path& path, const ReadLimits& limits = {});
+ViewSequence read_view_sequence_csv(const std::filesystem::path& path, const ReadLimits& limits = {});
+std::vector<Eigen::Vector3d> read_directions_csv(const std::filesystem::path& path, const ReadLimits& limits = {});
 
 /// Header, then one line per row, numbers with 17 significant digits (exact round trip). The data are
 /// checked against the readers' rules first (sizes, increasing views, unit quaternions, probabilities,
