@@ -164,8 +164,8 @@ bool header_starts_with(const std::string& text, std::string_view prefix) {
   if (t.substr(0, 3) == "\xEF\xBB\xBF") t.remove_prefix(3);
   const std::string_view line = io::trim(t.substr(0, t.find('\n')));
   std::string compact;
-  for (char c : line)
-    if (c != ' ' && c != '\t') compact += c;
+  for (std::size_t i = 0; i < line.size() && compact.size() < prefix.size(); ++i)  // not the whole of a huge line
+    if (line[i] != ' ' && line[i] != '\t') compact += line[i];
   return compact.rfind(prefix, 0) == 0;
 }
 
