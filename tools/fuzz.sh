@@ -33,9 +33,15 @@ run_one() {
   local name=$1 corpus=${1#fuzz_}
   local work=build/fuzz/corpus/$corpus artifacts=build/fuzz/artifacts/$corpus/
   mkdir -p "$work" "$artifacts"
+  # The JSON and CSV readers get a dictionary (tests/fuzz/dict/): brackets, field names, huge numbers, ...
+  local dict=()
+  case $corpus in
+    *_json | sweep_config | text) dict=(-dict=tests/fuzz/dict/json.dict) ;;
+    *_csv) dict=(-dict=tests/fuzz/dict/csv.dict) ;;
+  esac
   # -timeout: an input slower than 10 s is a hang; -rss_limit_mb: more than 2 GB is a finding too.
   # New inputs go into the first directory (the working copy), the seeds are only read.
-  if "$bin/$name" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=4096 -print_final_stats=1 \
+  if "$bin/$name" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=4096 -print_final_stats=1 "${dict[@]}" \
        -artifact_prefix="$artifacts" "$work" "tests/fuzz/corpus/$corpus" > "build/fuzz/logs/$name.log" 2>&1; then
     local runs
     runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "build/fuzz/logs/$name.log" | grep -o '[0-9]*$' || echo "?")
