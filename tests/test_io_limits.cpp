@@ -11,11 +11,14 @@
 #include <doctest/doctest.h>
 
 #include <fcntl.h>
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <csignal>
+#include <cstring>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -92,6 +95,17 @@ TEST_CASE("read_text_file: a directory, a device and a missing file are named as
   CHECK(error_of([] { bmm::io::read_text_file("/dev/zero"); }) == "/dev/zero: is a device, expected a file");
   CHECK(error_of([] { bmm::io::read_text_file("/dev/null"); }) == "/dev/null: is a device, expected a file");
   CHECK(contains(error_of([&] { bmm::io::read_text_file(dir.path / "missing"); }), "cannot open (No such file"));
+  // A Unix socket: open(2) fails with ENXIO; named as the device it is.
+  const fs::path socket_path = dir.path / "sock";
+  const int s = socket(AF_UNIX, SOCK_STREAM, 0);
+  REQUIRE(s >= 0);
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  REQUIRE(socket_path.string().size() < sizeof address.sun_path);
+  std::strcpy(address.sun_path, socket_path.c_str());
+  REQUIRE(bind(s, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0);
+  CHECK(error_of([&] { bmm::io::read_text_file(socket_path); }) == socket_path.string() + ": is a device, expected a file");
+  close(s);
 }
 
 TEST_CASE("read_text_file: at the size limit accepted, one byte over refused without reading it") {
