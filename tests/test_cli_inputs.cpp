@@ -182,7 +182,7 @@ TEST_CASE("every input of every subcommand: a directory, a device, a file over B
   }
 }
 
-TEST_CASE("BMM_MAX_INPUT_BYTES: a file at the limit is read, one byte over refused; bad values named") {
+TEST_CASE("BMM_MAX_INPUT_BYTES: a file at the limit is read, one byte over refused, bad values named") {
   TempDir dir;
   const std::string samples = dir.write("s.csv", kSamples);
   const std::string size = std::to_string(kSamples.size());
@@ -223,7 +223,7 @@ TEST_CASE("standard input stops at the limit: a pipe, a file and /dev/zero redir
   CHECK(ok.err.empty());
 }
 
-TEST_CASE("a FIFO: without a writer an error after the 10 s wait; with a writer it is read") {
+TEST_CASE("a FIFO: without a writer an error after the 10 s wait, with a writer it is read") {
   TempDir dir;
   const std::string fifo = dir.file("fifo");
   REQUIRE(mkfifo(fifo.c_str(), 0600) == 0);

@@ -161,7 +161,7 @@ TEST_CASE("read_text_fd: a stream stops at the limit (a pipe, /dev/zero)") {
   close(fds[0]);
 }
 
-TEST_CASE("read_text_file: a FIFO without a writer ends after the wait; with a writer it is read") {
+TEST_CASE("read_text_file: a FIFO without a writer ends after the wait, with a writer it is read") {
   TempDir dir;
   const fs::path fifo = dir.path / "fifo";
   REQUIRE(mkfifo(fifo.c_str(), 0600) == 0);
@@ -229,7 +229,7 @@ TEST_CASE("JSON depth: 64 levels accepted, 65 refused before parsing, by every J
   CHECK(bmm::io::parse_bingham_json(kBingham, "b.json", limits).kappa()[2] == -1);
 }
 
-TEST_CASE("JSON depth: 100,000 '[' and a deep ignored field are refused without a crash") {
+TEST_CASE("JSON depth: 100,000 open brackets and a deep ignored field are refused without a crash") {
   const std::string open(100'000, '[');
   for (const auto& [name, read] : json_readers()) {
     INFO(name);
@@ -269,7 +269,7 @@ TEST_CASE("CSV columns: a header over the limit is refused before it is split, b
                  "r.csv:2: column 6: unexpected extra field ''"));
 }
 
-TEST_CASE("CSV columns: a view sequence of 4096 columns (D = 4091) is read; 4097 refused") {
+TEST_CASE("CSV columns: a view sequence of 4096 columns (D = 4091) is read, 4097 refused") {
   const auto make = [](std::size_t D) {
     std::string text = "view,cam_w,cam_x,cam_y,cam_z";
     for (std::size_t d = 0; d < D; ++d) text += ",p_" + std::to_string(d);
