@@ -119,9 +119,10 @@ struct FdCloser {
   }
 };
 
-// Reads `fd` to its end, refusing more than limits.max_bytes. The string grows by doubling but never
-// past the limit, so memory stays within it whatever the input. `size_hint` (a regular file's size)
-// is reserved up front.
+// Reads `fd` to its end, refusing more than limits.max_bytes. The string doubles up to 64 MiB, then
+// takes the whole limit in one step (pages untouched until written), so that the peak memory of a
+// stream is at most the limit plus 64 MiB (the copy of one growth), whatever the input. `size_hint`
+// (a regular file's size) is reserved up front.
 std::string read_all(int fd, std::string_view source, const ReadLimits& limits, std::uint64_t size_hint) {
   std::string text;
   if (size_hint > 0) text.reserve(static_cast<std::size_t>(size_hint));
@@ -136,8 +137,10 @@ std::string read_all(int fd, std::string_view source, const ReadLimits& limits, 
     const auto got = static_cast<std::uint64_t>(n);
     if (got > limits.max_bytes || text.size() > limits.max_bytes - got) throw Error(limit_message(source, limits));
     if (text.size() + got > text.capacity()) {
+      constexpr std::uint64_t kDoublingEnd = std::uint64_t{64} << 20;
       const std::uint64_t doubled = std::max<std::uint64_t>(2 * std::uint64_t{text.capacity()}, text.size() + got);
-      text.reserve(static_cast<std::size_t>(std::min<std::uint64_t>(doubled, limits.max_bytes)));
+      const std::uint64_t next = text.capacity() < kDoublingEnd ? doubled : limits.max_bytes;
+      text.reserve(static_cast<std::size_t>(std::min<std::uint64_t>(next, limits.max_bytes)));
     }
     text.append(buffer, static_cast<std::size_t>(n));
   }
