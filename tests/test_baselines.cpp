@@ -6,11 +6,14 @@
 #include "bmm/kernels/random.hpp"
 #include "bmm/models/measurement_models.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <doctest/doctest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
+#include <span>
 #include <vector>
 
 using namespace bmm;
@@ -105,6 +108,49 @@ TEST_CASE("quaternion_average: Markley's top eigenvector, sign-invariant") {
   CHECK((Mb - lambda * b.wxyz()).norm() < 1e-12);
   for (const Quaternion& t : random_rotations(2000, 4)) CHECK(t.wxyz().dot(M * t.wxyz()) <= lambda + 1e-12);
   CHECK_THROWS_AS(quaternion_average({}), std::invalid_argument);
+}
+
+// The from-scratch formula fuse and sweep used per view before the running sum (O(t) per view).
+static Quaternion from_scratch_average(std::span<const Quaternion> z) {
+  Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+  for (const Quaternion& x : z) {
+    const Eigen::Vector4d v = x.wxyz();
+    M += v * v.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(M);
+  Eigen::Vector4d q = eig.eigenvectors().col(3);
+  if (q[0] < 0) q = -q;
+  return Quaternion::from_wxyz(q.normalized());
+}
+
+TEST_CASE("QuaternionAverage: the running sum gives the from-scratch average bit for bit, every prefix") {
+  // Noisy measurements about one rotation with random signs (the CLI's case), then random ones.
+  std::vector<Quaternion> z;
+  const Quaternion q = Quaternion(0.4, -0.3, 0.8, 0.2).normalized();
+  for (const Quaternion& d : random_rotations(300, 11)) {
+    const Quaternion small = Quaternion(8 + d.w, d.x, d.y, d.z).normalized();  // within ~7 degrees
+    const Quaternion m = q * small;
+    z.push_back(z.size() % 3 == 1 ? -m : m);
+  }
+  for (const Quaternion& r : random_rotations(100, 12)) z.push_back(r);
+  QuaternionAverage average;
+  CHECK_THROWS_AS(average.estimate(), std::invalid_argument);
+  for (std::size_t t = 0; t < z.size(); ++t) {
+    average.add(z[t]);
+    const Quaternion a = average.estimate(), b = from_scratch_average(std::span(z).first(t + 1));
+    REQUIRE(a == b);
+    REQUIRE(quaternion_average(std::span(z).first(t + 1)) == b);
+  }
+  CHECK(average.count() == z.size());
+  // A non-finite measurement is refused and leaves the sum as it was.
+  const Eigen::Matrix4d before = average.scatter();
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  CHECK_THROWS_AS(average.add(Quaternion(nan, 0, 0, 0)), std::invalid_argument);
+  CHECK_THROWS_AS(average.add(Quaternion(0, inf, 0, 0)), std::invalid_argument);
+  CHECK(average.scatter() == before);
+  CHECK(average.count() == z.size());
+  CHECK_THROWS_AS(quaternion_average(std::vector<Quaternion>{Quaternion(), Quaternion(nan, 0, 0, 0)}),
+                  std::invalid_argument);
 }
 
 TEST_CASE("HistogramFilter: log posterior = sum of scalar log-likelihoods, MAP = brute-force arg-max") {

@@ -31,13 +31,24 @@ QuaternionArray<double> rotation_grid(std::size_t rotations) {
 
 Quaternion quaternion_average(std::span<const Quaternion> measurements) {
   if (measurements.empty()) throw std::invalid_argument("quaternion_average: no measurements");
-  Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+  QuaternionAverage average;
   for (const Quaternion& z : measurements) {
-    const Eigen::Vector4d v = z.wxyz();
-    if (!v.allFinite()) throw std::invalid_argument("quaternion_average: a measurement is not finite");
-    M += v * v.transpose();
+    if (!z.wxyz().allFinite()) throw std::invalid_argument("quaternion_average: a measurement is not finite");
+    average.add(z);
   }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(M);
+  return average.estimate();
+}
+
+void QuaternionAverage::add(const Quaternion& z) {
+  const Eigen::Vector4d v = z.wxyz();
+  if (!v.allFinite()) throw std::invalid_argument("QuaternionAverage::add: the measurement is not finite");
+  scatter_ += v * v.transpose();
+  ++count_;
+}
+
+Quaternion QuaternionAverage::estimate() const {
+  if (count_ == 0) throw std::invalid_argument("QuaternionAverage::estimate: no measurements");
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(scatter_);
   Eigen::Vector4d q = eig.eigenvectors().col(3);  // eigenvalues ascending: the largest is last
   if (q[0] < 0) q = -q;
   return Quaternion::from_wxyz(q.normalized());

@@ -141,7 +141,7 @@ std::string SweepGrid::validate() const {
   if (symmetry_folds < 1 || symmetry_folds > kMaxFolds)
     return "symmetry_folds: " + std::to_string(symmetry_folds) + " is out of range (expected 1 to " +
            std::to_string(kMaxFolds) + ")";
-  if (!symmetry_axis.allFinite() || !(symmetry_axis.norm() > 0))
+  if (!is_direction(symmetry_axis))
     return "symmetry_axis: expected a finite non-zero vector";
   for (std::size_t i = 0; i < symmetric_alpha.size(); ++i) {
     if (symmetric_alpha[i].size() != static_cast<std::size_t>(symmetry_folds) + 1)
@@ -252,10 +252,15 @@ std::vector<double> late_map_errors(const Parametrization& p, std::size_t index,
     case SweepFusion::raw:
       for (std::size_t t = first; t < n; ++t) errors.push_back(angular_distance_deg(z[t].normalized(), truth));
       return errors;
-    case SweepFusion::average:
-      for (std::size_t t = first; t < n; ++t)
-        errors.push_back(angular_distance_deg(quaternion_average(std::span(z).first(t + 1)), truth));
+    case SweepFusion::average: {
+      // Running scatter sum: O(1) per view, the same bits as quaternion_average(z_0..z_t).
+      QuaternionAverage average;
+      for (std::size_t t = 0; t < n; ++t) {
+        average.add(z[t]);
+        if (t >= first) errors.push_back(angular_distance_deg(average.estimate(), truth));
+      }
       return errors;
+    }
     default:
       break;
   }

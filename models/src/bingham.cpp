@@ -129,7 +129,9 @@ BinghamProduct multiply(const Bingham& a, const Bingham& b) {
   const Eigen::Matrix4d A = a.parameter_matrix() + b.parameter_matrix();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(0.5 * (A + A.transpose()));
   const Eigen::Vector4d c = eig.eigenvalues();  // ascending; c[3] is the shift
-  BinghamProduct out{Bingham(Eigen::Vector3d(c[0] - c[3], c[1] - c[3], c[2] - c[3]), eig.eigenvectors()), 0.0};
+  // Concentrations beyond the normalizer's range saturate at it (see the header).
+  const auto k = [&](int i) { return std::max(c[i] - c[3], kMinConcentration); };
+  BinghamProduct out{Bingham(Eigen::Vector3d(k(0), k(1), k(2)), eig.eigenvectors()), 0.0};
   out.log_integral = c[3] + out.product.log_normalizer() - a.log_normalizer() - b.log_normalizer();
   return out;
 }

@@ -59,7 +59,7 @@ std::string EgiGrid::validate() const {
 
 std::string EgiOptions::validate() const {
   if (samples < 1) return "EgiOptions: samples must be >= 1";
-  if (!point.allFinite() || !(point.norm() > 0)) return "EgiOptions: point must be finite and nonzero";
+  if (!is_direction(point)) return "EgiOptions: point must be finite and nonzero";
   if (std::string e = grid.validate(); !e.empty()) return e;
   return sampling.validate();
 }

@@ -129,7 +129,7 @@ RefinedMode refine(const std::vector<Eigen::Matrix4d>& A, const std::vector<doub
 
 void check_start(const Quaternion& start) {
   const Eigen::Vector4d v = start.wxyz();
-  if (!v.allFinite() || v.norm() == 0)
+  if (!is_direction(v))
     throw std::invalid_argument("refine_mode: the start quaternion (" + detail::format_number(v[0]) + ", " +
                                 detail::format_number(v[1]) + ", " + detail::format_number(v[2]) + ", " +
                                 detail::format_number(v[3]) + ") must be finite and nonzero");
@@ -144,7 +144,11 @@ RefinedMode refine_mode(const BinghamMixture& m, const Quaternion& start, const 
   std::vector<Eigen::Matrix4d> A;
   std::vector<double> o;
   fill_tables(m, A, o);
-  return refine(A, o, start.wxyz(), options);
+  // refine() normalizes; a start whose |q|^2 overflows or underflows is scaled to unit first.
+  Eigen::Vector4d s = start.wxyz();
+  if (const double n2 = s.squaredNorm(); !(std::isfinite(n2) && n2 >= std::numeric_limits<double>::min()))
+    s = safe_normalized(s);
+  return refine(A, o, s, options);
 }
 
 MapEstimator::MapEstimator(const MapOptions& options) : options_(options) {

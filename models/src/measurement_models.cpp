@@ -148,10 +148,10 @@ void GaussianMeasurementModel::measurement_mixture(const Quaternion& z, BinghamM
 
 std::vector<Quaternion> rotation_group(const Eigen::Vector3d& axis, int folds) {
   if (folds < 1) throw std::invalid_argument("rotation_group: folds = " + std::to_string(folds) + " must be >= 1");
-  if (!axis.allFinite() || !(axis.norm() > 0))
+  if (!is_direction(axis))
     throw std::invalid_argument("rotation_group: the axis (" + format_number(axis.x()) + ", " + format_number(axis.y()) +
                                 ", " + format_number(axis.z()) + ") must be finite and non-zero");
-  const Eigen::Vector3d a = axis.normalized();
+  const Eigen::Vector3d a = safe_normalized(axis);  // no overflow for huge components
   const auto element = [&](int k) {  // rotation by 2 pi k / n, k in (-n/2, n/2]
     if (2 * k == folds) return Quaternion{0, a.x(), a.y(), a.z()};  // exactly 180 degrees
     const double half = std::numbers::pi * k / folds;
@@ -235,18 +235,26 @@ void SymmetricMeasurementModel::measurement_mixture(const Quaternion& z, Bingham
 
 // --- view classification -----------------------------------------------------------------------------
 
+namespace {
+// The shortest arc for from . to >= 0: (1 + cos t, sin t n) normalized = (cos t/2, sin t/2 n);
+// 1 + dot >= 1: no cancellation.
+Quaternion acute_arc(const Eigen::Vector3d& from, const Eigen::Vector3d& to, double dot) {
+  const Eigen::Vector3d axis = from.cross(to);
+  return Quaternion{1 + dot, axis.x(), axis.y(), axis.z()}.normalized();
+}
+}  // namespace
+
 Quaternion shortest_arc(const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
   const double dot = from.dot(to);
-  if (dot >= 0) {
-    // (1 + cos t, sin t n) normalized = (cos t/2, sin t/2 n); 1 + dot >= 1: no cancellation.
-    const Eigen::Vector3d axis = from.cross(to);
-    return Quaternion{1 + dot, axis.x(), axis.y(), axis.z()}.normalized();
-  }
+  if (dot >= 0) return acute_arc(from, to, dot);
+  // Not finite (NaN, or Inf products): unchecked input, a non-finite result, no recursion.
+  if (!(dot < 0)) return Quaternion{dot, dot, dot, dot};
   // Near antiparallel 1 + dot cancels and from x to loses its direction. Instead: flip `from` to
-  // -from by 180 degrees about a perpendicular axis, then take the well-conditioned arc -from -> to.
+  // -from by 180 degrees about a perpendicular axis, then take the well-conditioned arc -from -> to
+  // ((-from) . to = -dot > 0: the acute case, no recursion).
   // p maps from to to; so does every point of the circle cos t p + sin t p o (0, from), and the
   // shortest arc is the one with the largest w, at (cos t, sin t) ~ (p.w, p'.w).
-  const Quaternion p = shortest_arc(-from, to) * pure(perpendicular(from));
+  const Quaternion p = acute_arc(-from, to, -dot) * pure(perpendicular(from));
   const Quaternion p2 = p * pure(from);
   const double r = std::hypot(p.w, p2.w);
   // (Anti)parallel within rounding: every point of the circle is a 180-degree turn (to ~1e-14 rad) and
@@ -282,6 +290,13 @@ ViewClassificationModel::ViewClassificationModel(const ViewModelOptions& options
 }
 
 Bingham ViewClassificationModel::view_component(const Quaternion& camera, std::size_t index) const {
+  if (index >= direction_count())
+    throw std::invalid_argument("ViewClassificationModel::view_component: index " + std::to_string(index) +
+                                " >= " + std::to_string(direction_count()) + " training directions");
+  return component(checked_unit(camera, "ViewClassificationModel::view_component", "camera orientation"), index);
+}
+
+Bingham ViewClassificationModel::component(const Quaternion& camera, std::size_t index) const {
   const Eigen::Vector3d& d = options_.directions[index];
   const Quaternion q0 = shortest_arc(d, direction_to_camera(camera));
   // Left multiplication by q0 is orthogonal, so q0 o {(0,e1), (0,e2), (0,d), 1} is orthonormal.
@@ -311,7 +326,7 @@ void ViewClassificationModel::measurement_mixture(const Quaternion& camera, std:
     throw std::invalid_argument("ViewClassificationModel: " + e);
   out.clear_for_assignment();
   for (std::size_t i = 0; i < probabilities.size(); ++i)
-    if (probabilities[i] != 0) out.append(probabilities[i], view_component(cam, i));
+    if (probabilities[i] != 0) out.append(probabilities[i], component(cam, i));
   out.finish_assignment();  // probabilities checked above: cannot throw
 }
 

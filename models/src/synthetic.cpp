@@ -85,7 +85,7 @@ double angle_between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 }
 
 std::string check_axis(const Eigen::Vector3d& axis, const char* name) {
-  if (!(axis.allFinite() && axis.norm() > 0))
+  if (!is_direction(axis))
     return std::string(name) + " = (" + format_number(axis.x()) + ", " + format_number(axis.y()) + ", " +
            format_number(axis.z()) + ") must be a finite non-zero vector";
   return {};
@@ -201,7 +201,7 @@ RotationExperiment generate_rotation_experiment(const RotationExperimentOptions&
                                             options.outlier_scale)
                         : tangent_noise_sigma(options.error_quantile_deg, options.quantile_probability);
   const double sigma = out.sigma_deg * kDegree;
-  const Eigen::Vector3d axis = options.symmetry_axis.normalized();
+  const Eigen::Vector3d axis = safe_normalized(options.symmetry_axis);
 
   const std::uint64_t streams = options.object_stream << 32;
   RandomStream truth_rng(options.seed, streams + kTruthStream);
@@ -338,7 +338,7 @@ std::vector<double> confusion(const ViewExperimentOptions& o, const Eigen::Vecto
 
 std::vector<double> view_confusion(const ViewExperimentOptions& options, const Eigen::Vector3d& d) {
   if (const std::string e = options.validate(); !e.empty()) throw std::invalid_argument(e);
-  return confusion(options, options.symmetry_axis.normalized(), training_view_directions(), d);
+  return confusion(options, safe_normalized(options.symmetry_axis), training_view_directions(), d);
 }
 
 ViewExperiment generate_view_experiment(const ViewExperimentOptions& options) {
@@ -347,7 +347,7 @@ ViewExperiment generate_view_experiment(const ViewExperimentOptions& options) {
   out.training_directions = training_view_directions();
   const auto& training = out.training_directions;
   const std::size_t D = training.size();
-  const Eigen::Vector3d axis = options.symmetry_axis.normalized();
+  const Eigen::Vector3d axis = safe_normalized(options.symmetry_axis);
   const double min_cos = std::cos(options.min_training_separation_deg * kDegree);
 
   out.sequences.resize(options.sequences);

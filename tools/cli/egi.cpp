@@ -56,7 +56,7 @@ void run_egi(const EgiArgs& args) {
   options.seed = parse_count(args.seed, "--seed");
   const std::vector<double> p = parse_numbers(args.point, 3, "--point");
   options.point = Eigen::Vector3d(p[0], p[1], p[2]);
-  if (!(options.point.norm() > 0)) throw std::invalid_argument("--point: must be a nonzero vector");
+  if (!is_direction(options.point)) throw std::invalid_argument("--point: must be a nonzero vector");
   const auto comma = args.bins.find(',');
   if (comma == std::string::npos) throw std::invalid_argument("--bins: expected LON,LAT (two counts), got '" + args.bins + "'");
   options.grid.longitude_bins = static_cast<std::size_t>(parse_count(args.bins.substr(0, comma), "--bins (longitude)", kMaxBins));

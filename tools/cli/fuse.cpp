@@ -301,7 +301,7 @@ Setup parse_setup(const FuseArgs& args) {
       if (!args.symmetry_axis.empty()) {
         const std::vector<double> a = parse_numbers(args.symmetry_axis, 3, "--symmetry-axis");
         s.symmetry_axis = {a[0], a[1], a[2]};
-        if (!(s.symmetry_axis.norm() > 0))
+        if (!is_direction(s.symmetry_axis))
           throw std::invalid_argument("--symmetry-axis: the axis is zero (expected a non-zero vector x,y,z)");
       }
       if (!args.folds.empty()) {
@@ -490,6 +490,7 @@ void run_fuse(const FuseArgs& args) {
   } else if (!model_free(setup.filter)) {
     filter = make_filter(setup);
   }
+  QuaternionAverage average;  // --filter average
   MapEstimator map_estimator{MapOptions{}};
   // The MAP search runs on the filter's thread count too (its result does not depend on it).
   oneapi::tbb::task_arena arena(setup.threads == 0 ? oneapi::tbb::task_arena::automatic : setup.threads);
@@ -511,7 +512,8 @@ void run_fuse(const FuseArgs& args) {
           break;
         case FilterKind::average:
           // The same call as bmm sweep's average row; flipped measurements are averaged in as measured.
-          out.q = quaternion_average(std::span(z).first(i + 1));
+          average.add(z[i]);  // the running sum: O(1) per view, the bits of quaternion_average(z_0..z_i)
+          out.q = average.estimate();
           out.summary = baseline_summary_json(i + 1, seconds_since(start), std::nullopt);
           break;
         case FilterKind::histogram: {

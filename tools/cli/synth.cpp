@@ -84,7 +84,7 @@ std::vector<OutputFile> rotation_files(RotationObject object, const RotationExpe
     g["outlier_fraction"] = o.outlier_fraction;
     g["outlier_scale"] = o.outlier_scale;
   }
-  g["symmetry_axis"] = vector_json(o.symmetry_axis.normalized());
+  g["symmetry_axis"] = vector_json(safe_normalized(o.symmetry_axis));
   g["symmetry_folds"] = o.symmetry_folds;
   g["flips"] = o.flips;
   g["late_flips"] = o.late_flips;
@@ -121,7 +121,7 @@ std::vector<OutputFile> view_files(ViewObject object, const ViewExperimentOption
   g["views"] = o.views;
   g["view_sigma_deg"] = o.view_sigma_deg;
   g["symmetry_confusion"] = o.symmetry_confusion;
-  g["symmetry_axis"] = vector_json(o.symmetry_axis.normalized());
+  g["symmetry_axis"] = vector_json(safe_normalized(o.symmetry_axis));
   g["concentration"] = o.concentration;
   g["min_training_separation_deg"] = o.min_training_separation_deg;
   g["probability_floor"] = o.probability_floor;

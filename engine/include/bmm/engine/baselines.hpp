@@ -27,6 +27,8 @@
 #include "bmm/kernels/soa.hpp"
 #include "bmm/models/mixture.hpp"
 
+#include <Eigen/Core>
+
 #include <cstddef>
 #include <span>
 #include <string>
@@ -40,7 +42,27 @@ QuaternionArray<double> rotation_grid(std::size_t rotations);
 
 /// Markley's quaternion average: the top eigenvector of sum_i z_i z_i^T (sign chosen with w >= 0).
 /// Non-empty, unit quaternions (not checked beyond finiteness: std::invalid_argument if empty).
+/// O(n); for a growing sequence use QuaternionAverage (O(1) per measurement, the same bits).
 Quaternion quaternion_average(std::span<const Quaternion> measurements);
+
+/// The running Markley average of a growing sequence: keeps M_t = sum_{s<=t} z_s z_s^T, so each
+/// add() is a 4x4 rank-one update and each estimate() one 4x4 eigen solve, whatever the count.
+/// The sum is accumulated in the order of the adds, as quaternion_average does, so estimate() after
+/// adding z_0..z_t equals quaternion_average(z_0..z_t) bit for bit.
+class QuaternionAverage {
+ public:
+  /// M += z z^T. z finite (checked: std::invalid_argument, M unchanged); unit not checked.
+  void add(const Quaternion& z);
+  /// The top eigenvector of M, w >= 0. At least one add() (std::invalid_argument otherwise).
+  Quaternion estimate() const;
+  std::size_t count() const { return count_; }
+  /// M_t, the scatter sum so far (zero before any add()).
+  const Eigen::Matrix4d& scatter() const { return scatter_; }
+
+ private:
+  Eigen::Matrix4d scatter_ = Eigen::Matrix4d::Zero();
+  std::size_t count_ = 0;
+};
 
 struct HistogramOptions {
   /// G, the rotations of the grid (see above: spacing 2 (pi^2 / G)^(1/3) rad). In [1, 10^8].

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <limits>
 
 namespace bmm {
 
@@ -60,6 +61,26 @@ inline constexpr double kUnitNormTolerance = 1e-6;
 template <class T>
 bool is_unit(const QuaternionT<T>& q) {
   return std::abs(q.norm() - T(1)) <= T(kUnitNormTolerance);  // false for NaN
+}
+
+/// True for a finite vector (a 3-vector direction or axis, a 4-vector quaternion) with a non-zero
+/// component: one that safe_normalized turns into a unit vector, however large (up to DBL_MAX) or
+/// small (down to subnormals) its components are.
+template <int N>
+bool is_direction(const Eigen::Matrix<double, N, 1>& v) {
+  return v.allFinite() && v.cwiseAbs().maxCoeff() > 0;
+}
+
+/// v / |v| without the overflow or underflow of |v|^2: exactly v.normalized() when |v|^2 is a finite
+/// normal number, otherwise v is divided by max |v_i| first. Unchecked: a zero vector stays zero, a
+/// non-finite one gives a non-finite result (use is_direction first).
+template <int N>
+Eigen::Matrix<double, N, 1> safe_normalized(const Eigen::Matrix<double, N, 1>& v) {
+  const double n2 = v.squaredNorm();
+  if (std::isfinite(n2) && n2 >= std::numeric_limits<double>::min()) return v.normalized();
+  const double m = v.cwiseAbs().maxCoeff();
+  if (!(m > 0) || !std::isfinite(m)) return v.normalized();
+  return (v / m).normalized();
 }
 
 using Quaternion = QuaternionT<double>;

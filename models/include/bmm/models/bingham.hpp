@@ -80,6 +80,11 @@ struct BinghamProduct {
 };
 /// Exact: A = A1 + A2 = W diag(c) W^T, K = c - max c, and
 /// log Int B1 B2 = max c + log F(K) - log F1 - log F2.
+/// Concentrations add, so a product (or a filter's chain of them) can go below kMinConcentration,
+/// the normalizer's range: such a k_i is clamped to kMinConcentration (an angular spread of ~1e-6
+/// rad, the resolution floor; the eigen solver's rounding puts even a product of a -1e12 Bingham with
+/// the uniform a few ulps beyond it), and log Int uses the clamped F(K). Products within the range
+/// are as before.
 BinghamProduct multiply(const Bingham& a, const Bingham& b);
 
 }  // namespace bmm

@@ -151,14 +151,16 @@ class SymmetricMeasurementModel {
 //
 //   p(f | q) ~ sum_d p(D = d | f) B(q; (view_kappa, view_kappa, 0), V_d(c)).
 
-/// The shortest-arc rotation taking the unit vector `from` to the unit vector `to` (not checked),
-/// w >= 0. For antiparallel vectors (within ~1e-14 rad) every 180-degree rotation about an axis
+/// The shortest-arc rotation taking the unit vector `from` to the unit vector `to`, w >= 0.
+/// Unchecked (a per-view hot path): non-unit vectors give a non-unit result, a NaN or infinite
+/// component a non-finite one (it returns; no exception, no recursion). For antiparallel vectors (within ~1e-14 rad) every 180-degree rotation about an axis
 /// perpendicular to `from` qualifies; this returns the one about normalize(from x e), e the coordinate
 /// axis least aligned with `from`. Computed without the cancellation of 1 + from.to near antiparallel vectors, so that
 /// R_q from = to holds to rounding for every pair.
 Quaternion shortest_arc(const Eigen::Vector3d& from, const Eigen::Vector3d& to);
 
 /// c = -R_cam e_z: the world direction from the object to a camera with orientation `camera`.
+/// Unchecked: a non-unit camera scales c by |camera|^2, a non-finite one gives a non-finite c.
 Eigen::Vector3d direction_to_camera(const Quaternion& camera);
 
 struct ViewModelOptions {
@@ -183,7 +185,9 @@ class ViewClassificationModel {
   std::size_t component_count() const { return options_.directions.size(); }
   std::size_t direction_count() const { return options_.directions.size(); }
 
-  /// The component of training direction `index` for a camera orientation (unit, not checked).
+  /// The component of training direction `index` for a camera orientation: `camera` unit within
+  /// kUnitNormTolerance (checked; normalized), index < direction_count() (checked); std::invalid_argument
+  /// otherwise.
   Bingham view_component(const Quaternion& camera, std::size_t index) const;
 
   /// The measurement mixture for one view: `camera` maps camera to world (unit within
@@ -197,6 +201,9 @@ class ViewClassificationModel {
   void measurement_mixture(const Quaternion& camera, std::span<const double> probabilities, BinghamMixture& out) const;
 
  private:
+  // view_component for a unit camera and a valid index (not checked).
+  Bingham component(const Quaternion& camera, std::size_t index) const;
+
   ViewModelOptions options_;
   std::vector<Eigen::Vector3d> e1_, e2_;  // per direction, (e1, e2, d) an orthonormal right-handed frame
 };
