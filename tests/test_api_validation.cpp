@@ -150,8 +150,7 @@ TEST_CASE("synthetic options and the sweep grid: the symmetry axis is validated 
   const RotationExperiment huge = generate_rotation_experiment(r);
   r.symmetry_axis = Eigen::Vector3d(0, 0, 1);
   const RotationExperiment unit = generate_rotation_experiment(r);
-  REQUIRE(huge.sequences.size() == unit.sequences.size());
-  CHECK(huge.sequences[0].measurements == unit.sequences[0].measurements);
+  CHECK(huge.measurements == unit.measurements);
   ViewExperimentOptions w = paper_view_options(ViewObject::mug);
   w.sequences = 1;
   w.views = 2;

@@ -111,6 +111,9 @@ TEST_CASE("quaternion_average: Markley's top eigenvector, sign-invariant") {
 }
 
 // The from-scratch formula fuse and sweep used per view before the running sum (O(t) per view).
+// Compiled here without the library's -march=native (FMA contractions differ), so it agrees with
+// the library to rounding, not bit for bit; the bits of bmm fuse --filter average are compared
+// against the previous build's output instead.
 static Quaternion from_scratch_average(std::span<const Quaternion> z) {
   Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
   for (const Quaternion& x : z) {
@@ -123,7 +126,7 @@ static Quaternion from_scratch_average(std::span<const Quaternion> z) {
   return Quaternion::from_wxyz(q.normalized());
 }
 
-TEST_CASE("QuaternionAverage: the running sum gives the from-scratch average bit for bit, every prefix") {
+TEST_CASE("QuaternionAverage: the running sum gives quaternion_average bit for bit, every prefix") {
   // Noisy measurements about one rotation with random signs (the CLI's case), then random ones.
   std::vector<Quaternion> z;
   const Quaternion q = Quaternion(0.4, -0.3, 0.8, 0.2).normalized();
@@ -135,12 +138,16 @@ TEST_CASE("QuaternionAverage: the running sum gives the from-scratch average bit
   for (const Quaternion& r : random_rotations(100, 12)) z.push_back(r);
   QuaternionAverage average;
   CHECK_THROWS_AS(average.estimate(), std::invalid_argument);
+  double max_deg = 0;
   for (std::size_t t = 0; t < z.size(); ++t) {
     average.add(z[t]);
-    const Quaternion a = average.estimate(), b = from_scratch_average(std::span(z).first(t + 1));
-    REQUIRE(a == b);
-    REQUIRE(quaternion_average(std::span(z).first(t + 1)) == b);
+    const Quaternion a = average.estimate();
+    REQUIRE(quaternion_average(std::span(z).first(t + 1)) == a);
+    max_deg = std::max(max_deg, angular_distance_deg(a, from_scratch_average(std::span(z).first(t + 1))));
   }
+  // Rounding only (3e-14 degrees here); a wrong running sum would be degrees off.
+  MESSAGE("running vs from-scratch average: max ", max_deg, " deg");
+  CHECK(max_deg < 1e-12);
   CHECK(average.count() == z.size());
   // A non-finite measurement is refused and leaves the sum as it was.
   const Eigen::Matrix4d before = average.scatter();

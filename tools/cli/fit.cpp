@@ -46,7 +46,8 @@ void run_fit(const FitArgs& args) {
     throw std::invalid_argument("give exactly one of SAMPLES.csv and --moments");
   FitOptions options;
   if (!args.min_kappa.empty()) options.min_kappa = parse_numbers(args.min_kappa, 1, "--min-kappa")[0];
-  if (const std::string problem = options.validate(); !problem.empty()) throw std::invalid_argument(problem);
+  if (const std::string problem = options.validate(); !problem.empty())
+    throw std::invalid_argument("--min-kappa: " + problem);  // the one option a user sets
   const Bingham b = args.file.empty() ? fit_moments(args.moments, options) : fit_samples(args.file, options);
   write_stdout(io::format_bingham_json(b));
 }

@@ -114,7 +114,8 @@ Alpha parse_alpha(const std::string& text, std::size_t expected, std::string_vie
     sum += a.values[i];
   }
   const double off = std::abs(sum - 1);
-  if (off > kAlphaRenormalizeTolerance)
+  // 1e-12 of slack: a sum typed as exactly 1.02 (0.99 + 0.03) rounds a few ulps above it.
+  if (off > kAlphaRenormalizeTolerance + 1e-12)
     throw std::invalid_argument("--alpha: the weights sum to " + format_number(sum) + "; expected 1 (within " +
                                 format_number(kAlphaRenormalizeTolerance) + ")");
   if (off > kProbabilitySumTolerance) {
