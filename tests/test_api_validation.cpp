@@ -196,7 +196,7 @@ TEST_CASE("refine_mode validates its start; densities (unchecked) return NaN for
   std::vector<double> out(2);
   m.log_density(x.view(), std::span<double>(out));
   CHECK_FALSE(std::isfinite(out[0]));
-  (void)angular_distance_deg(Quaternion(kNaN, 0, 0, 0), Quaternion());  // returns
+  CHECK(std::isnan(angular_distance_deg(Quaternion(kNaN, 0, 0, 0), Quaternion())));
   // view_confusion's direction is unchecked (documented): NaN returns.
   (void)view_confusion(paper_view_options(ViewObject::mug), Eigen::Vector3d(kNaN, 0, 0));
 }

@@ -204,3 +204,60 @@ TEST_CASE("fit --min-kappa in [-1e12, 0); egi --point any finite non-zero vector
   check_fails(dir, {"egi", b, "-o", dir.file("x.png"), "-n", "0"}, "bmm egi: error: ", {"-n"});
   CHECK_FALSE(std::filesystem::exists(dir.path / "x.png"));
 }
+
+TEST_CASE("normconst --kappa in [-1e12, 0]; sample at -1e12 and its --burn-in [0, 10^6], --thinning [1, 10^4]; "
+          "products at -1e12") {
+  TempDir dir;
+  for (const char* k : {"-1e12,-1e12,-1e12", "0,0,0", "-1e12,0,-1e-300"})
+    run_ok(dir, {"normconst", "--kappa", k, "--hessian"});
+  for (const char* k : {"-1.0000001e12,0,0", "1e-300,0,0", "0,nan,0"})
+    check_fails(dir, {"normconst", "--kappa", k}, "bmm normconst: error: ", {"--kappa"});
+  const std::string b = dir.write(
+      "b.json", R"({"kappa": [-1e12, -1e12, -1e12], "V": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
+  run_ok(dir, {"sample", b, "-n", "1"});
+  run_ok(dir, {"sample", b, "-n", "2", "--method", "mh", "--burn-in", "0", "--thinning", "1"});
+  run_ok(dir, {"sample", b, "-n", "1", "--method", "mh", "--burn-in", "1000000"});
+  run_ok(dir, {"sample", b, "-n", "2", "--method", "mh", "--burn-in", "0", "--thinning", "10000"});
+  check_fails(dir, {"sample", b, "-n", "1", "--method", "mh", "--burn-in", "1000001"}, "bmm sample: error: ",
+              {"--burn-in"});
+  for (const char* t : {"0", "10001"})
+    check_fails(dir, {"sample", b, "-n", "1", "--method", "mh", "--thinning", t}, "bmm sample: error: ", {"--thinning"});
+  // The product of two -1e12 Binghams has -2e12 concentrations: saturated at -1e12, not an error.
+  run_ok(dir, {"product", b, b});
+  run_ok(dir, {"kl", b, b});
+  run_ok(dir, {"entropy", b});
+}
+
+TEST_CASE("egi and plot: an image too small for its frame names --width/--height") {
+  TempDir dir;
+  const std::string b = dir.write(
+      "b.json", R"({"kappa": [-3, -2, -1], "V": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
+  check_fails(dir, {"egi", b, "-o", dir.file("x.png"), "-n", "1", "--width", "1", "--height", "1"},
+              "bmm egi: error: ", {"--width/--height", "at least"});
+  CHECK_FALSE(std::filesystem::exists(dir.path / "x.png"));
+  const bmm::test::Run r = run_bmm(dir, {"egi", b, "-o", dir.file("e.png"), "-n", "1", "--bins", "1,1"});
+  CHECK(r.status == 0);
+}
+
+TEST_CASE("sweep: a config at the ends of its ranges runs; --threads 0..1024") {
+  TempDir dir;
+  bmm_ok(dir, {"synth", "valve", "--views", "4", "--out-dir", dir.file("valve")});
+  // Every BMM filter and baseline at kappa -1e12 and -1e-12, p_S with one fold about a huge axis.
+  dir.write("grid.json", R"({"particles": [2], "n_max": [1], "gaussian_alpha": [[1, 0], [0, 1]],
+    "symmetric_alpha": [[0.9, 0.1]], "symmetry_folds": 1, "symmetry_axis": [1e300, 1e300, 0],
+    "kappa": [-1e12, -1e-12], "late_views": 1, "map_samples": 16, "histogram_rotations": 1})");
+  for (const char* threads : {"0", "1", "1024"}) {
+    const std::vector<std::string> a = {"sweep", dir.file("valve"), "--config", dir.file("grid.json"),
+                                        "--csv", dir.file("t.csv"), "--threads", threads};
+    const bmm::test::Run r = run_bmm(dir, a);
+    INFO(command_line(a), "\nstderr: ", r.err);
+    CHECK(r.status == 0);
+    check_finite(bmm::test::slurp(dir.path / "t.csv"), a);
+  }
+  check_fails(dir, {"sweep", dir.file("valve"), "--threads", "1025"}, "bmm sweep: error: ", {"--threads"});
+  dir.write("bad.json", R"({"kappa": [-1.0000001e12]})");
+  check_fails(dir, {"sweep", dir.file("valve"), "--config", dir.file("bad.json")}, "bmm sweep: error: ", {"kappa"});
+  dir.write("bad2.json", R"({"symmetry_axis": [0, 0, 0]})");
+  check_fails(dir, {"sweep", dir.file("valve"), "--config", dir.file("bad2.json")}, "bmm sweep: error: ",
+              {"symmetry_axis"});
+}

@@ -18,7 +18,12 @@ struct NormconstArgs {
 void run_normconst(const NormconstArgs& args) {
   require(args.kappa, "--kappa");
   const std::vector<double> k = parse_numbers(args.kappa, 3, "--kappa");
-  const NormalizerDerivatives d = log_normalizer_derivatives({k[0], k[1], k[2]}, args.hessian);
+  NormalizerDerivatives d;
+  try {
+    d = log_normalizer_derivatives({k[0], k[1], k[2]}, args.hessian);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--kappa: ") + e.what());  // out of [-1e12, 0]
+  }
   nlohmann::ordered_json j;
   j["kappa"] = k;
   j["F"] = std::exp(d.log_F);

@@ -147,7 +147,7 @@ Image draw_heat_map(const EgiHistogram& h, const HeatMapOptions& o) {
   const int left = 5 * 6 * kText, top = 2 * cell + 4, bottom = 2 * cell + 4, right = 56 + 7 * 6 * kText;
   const int mw = o.width - left - right, mh = o.height - top - bottom;
   if (mw < 16 || mh < 16)
-    throw std::invalid_argument("image " + std::to_string(o.width) + " x " + std::to_string(o.height) +
+    throw std::invalid_argument("--width/--height: image " + std::to_string(o.width) + " x " + std::to_string(o.height) +
                                 " is too small for the heat map (expected at least " + std::to_string(left + right + 16) +
                                 " x " + std::to_string(top + bottom + 16) + ")");
   const double peak = *std::max_element(h.density.begin(), h.density.end());
@@ -215,7 +215,7 @@ Image draw_line_plot(const std::vector<Series>& series, const LinePlotOptions& o
   const int left = 7 * 6 * kText + cell, top = 3 * cell + 4, bottom = 3 * cell + 8, right = 24;
   const int pw = o.width - left - right, ph = o.height - top - bottom;
   if (pw < 32 || ph < 32)
-    throw std::invalid_argument("image " + std::to_string(o.width) + " x " + std::to_string(o.height) +
+    throw std::invalid_argument("--width/--height: image " + std::to_string(o.width) + " x " + std::to_string(o.height) +
                                 " is too small for the plot (expected at least " + std::to_string(left + right + 32) +
                                 " x " + std::to_string(top + bottom + 32) + ")");
   // y axis: linear 0..nice max, or log10 over whole decades.

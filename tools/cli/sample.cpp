@@ -33,9 +33,12 @@ SamplingOptions sampling_options(const SampleArgs& args) {
   } else {
     throw std::invalid_argument("--method: '" + args.method + "' is not one of mh, exact");
   }
-  constexpr auto kIntMax = static_cast<std::uint64_t>(std::numeric_limits<int>::max());
-  if (!args.burn_in.empty()) options.burn_in = static_cast<int>(parse_count(args.burn_in, "--burn-in", kIntMax));
-  if (!args.thinning.empty()) options.thinning = static_cast<int>(parse_count(args.thinning, "--thinning", kIntMax));
+  // SamplingOptions::validate's ranges, checked here so that the message names the flag.
+  if (!args.burn_in.empty()) options.burn_in = static_cast<int>(parse_count(args.burn_in, "--burn-in", 1000000));
+  if (!args.thinning.empty()) {
+    options.thinning = static_cast<int>(parse_count(args.thinning, "--thinning", 10000));
+    if (options.thinning < 1) throw std::invalid_argument("--thinning: must be >= 1");
+  }
   if (const std::string problem = options.validate(); !problem.empty()) throw std::invalid_argument(problem);
   return options;
 }
@@ -72,11 +75,12 @@ void add_sample_command(CLI::App& app, Commands& commands) {
                   "mh: Glover's Metropolis-Hastings with an ACG proposal")
       ->type_name("mh|exact");
   cmd->add_option("--burn-in", args->burn_in,
-                  "mh only: proposals discarded at the start of each chain (default " +
+                  "mh only: proposals discarded at the start of each chain, at most 10^6 (default " +
                       std::to_string(defaults.burn_in) + ")")
       ->type_name("B");
   cmd->add_option("--thinning", args->thinning,
-                  "mh only: keep every T-th state of the chain (default " + std::to_string(defaults.thinning) + ")")
+                  "mh only: keep every T-th state of the chain, 1 to 10^4 (default " +
+                      std::to_string(defaults.thinning) + ")")
       ->type_name("T");
   commands.push_back({cmd, [args] { run_sample(*args); }});
 }

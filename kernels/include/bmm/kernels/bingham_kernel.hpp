@@ -77,6 +77,7 @@ struct QuadraticFormCoefficients {
 
 /// out[i] = log B(q[i]) = q[i]^T A q[i] - log F, SIMD in T (contract above). Sizes of q's four
 /// components and of out must match (std::invalid_argument otherwise); any n, any alignment.
+/// Unchecked (per-sample hot path): q[i] is taken as unit; a NaN or Inf q[i] gives a non-finite out[i].
 template <class T>
 void bingham_log_density(const QuadraticFormCoefficients<T>& coefficients,
                          std::type_identity_t<QuaternionSpan<T>> q,

@@ -148,7 +148,8 @@ class MixtureCoefficients {
 
 /// out[i] = log BMM(q[i]), SIMD in T, TBB-parallel (contract above). Sizes of q's four components
 /// and of out must match, and the 11 coefficient arrays must have one length (std::invalid_argument
-/// otherwise); any n, any alignment; out must not overlap q.
+/// otherwise); any n, any alignment; out must not overlap q. Unchecked (per-sample hot path): q[i]
+/// is taken as unit; a NaN or Inf q[i] gives a non-finite out[i] (no exception, no loop).
 template <class T>
 void mixture_log_density(const MixtureCoefficientsView<T>& coefficients, std::type_identity_t<QuaternionSpan<T>> q,
                          std::type_identity_t<std::span<T>> out);

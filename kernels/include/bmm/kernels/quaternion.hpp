@@ -32,6 +32,7 @@ struct QuaternionT {
   T dot(const QuaternionT& o) const { return w * o.w + x * o.x + y * o.y + z * o.z; }
   T squared_norm() const { return dot(*this); }
   T norm() const { return std::sqrt(squared_norm()); }
+  /// q / |q|. Unchecked (hot path): a zero quaternion gives NaN, a non-finite one a non-finite result.
   QuaternionT normalized() const {
     const T n = norm();
     return {w / n, x / n, y / n, z / n};
@@ -86,7 +87,8 @@ Eigen::Matrix<double, N, 1> safe_normalized(const Eigen::Matrix<double, N, 1>& v
 using Quaternion = QuaternionT<double>;
 using Quaternionf = QuaternionT<float>;
 
-/// Rotation angle between the rotations of two unit quaternions, in degrees, in [0, 180]:
+/// Rotation angle between the rotations of two unit quaternions, in degrees, in [0, 180]
+/// (unchecked: a NaN input gives NaN):
 /// 2 acos(|p . q|) (sign-invariant: q and -q are one rotation). Computed with atan2 of the
 /// difference rotation so that it stays accurate for nearly equal rotations, where acos loses
 /// half of the digits.

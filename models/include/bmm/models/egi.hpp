@@ -46,7 +46,8 @@ struct EgiGrid {
   /// Omega = 4 pi / (longitude_bins * latitude_bins).
   double bin_solid_angle() const;
   /// The bin (row * longitude_bins + column) of a unit vector u (u need not be exactly unit: z is
-  /// clamped to [-1, 1]; the poles and phi = pi land in the edge bins).
+  /// clamped to [-1, 1]; the poles and phi = pi land in the edge bins). Unchecked (per sample): a
+  /// zero or non-finite u lands in the last row's last column, never outside the grid.
   std::size_t bin_of(const Eigen::Vector3d& u) const;
   /// The unit vector at the centre of a bin (mid longitude, mid z of its band).
   Eigen::Vector3d bin_center(std::size_t row, std::size_t column) const;

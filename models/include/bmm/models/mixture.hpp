@@ -72,7 +72,8 @@ class BinghamMixture {
   std::span<const double> log_weights() const { return log_weights_; }
 
   /// log BMM(x) for one unit quaternion (w, x, y, z), by a stable log-sum-exp over the components of
-  /// nonzero log_weights() (scalar double; the reference for the batch forms).
+  /// nonzero log_weights() (scalar double; the reference for the batch forms). Unchecked (hot path):
+  /// x is taken as unit; a NaN x gives NaN. The batch forms below are unchecked likewise.
   double log_density(const Eigen::Vector4d& x) const;
   double log_density(const Quaternion& q) const { return log_density(q.wxyz()); }
 

@@ -226,7 +226,8 @@ struct ViewExperimentOptions {
 ViewExperimentOptions paper_view_options(ViewObject object);
 
 /// t(d), the ideal confusion over the training directions for the object-frame direction d (unit,
-/// not checked): the mean of the classifier output (formula above). Validates the options.
+/// unchecked: a per-view path; a NaN d returns a non-finite or degenerate confusion, no exception):
+/// the mean of the classifier output (formula above). Validates the options.
 std::vector<double> view_confusion(const ViewExperimentOptions& options, const Eigen::Vector3d& d);
 
 struct SyntheticViewSequence {
