@@ -114,7 +114,8 @@ Alpha parse_alpha(const std::string& text, std::size_t expected, std::string_vie
     sum += a.values[i];
   }
   const double off = std::abs(sum - 1);
-  if (off > kAlphaRenormalizeTolerance)
+  // 1e-12 of slack: a sum typed as exactly 1.02 (0.99 + 0.03) rounds a few ulps above it.
+  if (off > kAlphaRenormalizeTolerance + 1e-12)
     throw std::invalid_argument("--alpha: the weights sum to " + format_number(sum) + "; expected 1 (within " +
                                 format_number(kAlphaRenormalizeTolerance) + ")");
   if (off > kProbabilitySumTolerance) {
@@ -301,7 +302,7 @@ Setup parse_setup(const FuseArgs& args) {
       if (!args.symmetry_axis.empty()) {
         const std::vector<double> a = parse_numbers(args.symmetry_axis, 3, "--symmetry-axis");
         s.symmetry_axis = {a[0], a[1], a[2]};
-        if (!(s.symmetry_axis.norm() > 0))
+        if (!is_direction(s.symmetry_axis))
           throw std::invalid_argument("--symmetry-axis: the axis is zero (expected a non-zero vector x,y,z)");
       }
       if (!args.folds.empty()) {
@@ -490,6 +491,7 @@ void run_fuse(const FuseArgs& args) {
   } else if (!model_free(setup.filter)) {
     filter = make_filter(setup);
   }
+  QuaternionAverage average;  // --filter average
   MapEstimator map_estimator{MapOptions{}};
   // The MAP search runs on the filter's thread count too (its result does not depend on it).
   oneapi::tbb::task_arena arena(setup.threads == 0 ? oneapi::tbb::task_arena::automatic : setup.threads);
@@ -511,7 +513,8 @@ void run_fuse(const FuseArgs& args) {
           break;
         case FilterKind::average:
           // The same call as bmm sweep's average row; flipped measurements are averaged in as measured.
-          out.q = quaternion_average(std::span(z).first(i + 1));
+          average.add(z[i]);  // the running sum: O(1) per view, the bits of quaternion_average(z_0..z_i)
+          out.q = average.estimate();
           out.summary = baseline_summary_json(i + 1, seconds_since(start), std::nullopt);
           break;
         case FilterKind::histogram: {
