@@ -4,6 +4,7 @@
 #include "bmm/models/sampling.hpp"
 
 #include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
@@ -84,13 +85,24 @@ void compact_copied(const std::uint32_t* counts, QuaternionSpan<double> in, std:
   }
 }
 
+}  // namespace
+
+int arena_threads(int threads) {
+  const std::size_t allowed =
+      oneapi::tbb::global_control::active_value(oneapi::tbb::global_control::max_allowed_parallelism);
+  const int cap = static_cast<int>(std::clamp<std::size_t>(allowed, 1, 1 << 20));
+  return threads <= 0 ? cap : std::min(threads, cap);
+}
+
+namespace {
+
 /// The host's arena if given, else a new one of `threads` threads owned by `owned`.
 oneapi::tbb::task_arena* choose_arena(oneapi::tbb::task_arena* host, int threads,
                                       std::unique_ptr<oneapi::tbb::task_arena>& owned) {
   if (host) return host;
   // (Copied to a prvalue first: TBB declares `automatic` without an out-of-line definition.)
   const int automatic = int{oneapi::tbb::task_arena::automatic};
-  owned = std::make_unique<oneapi::tbb::task_arena>(threads == 0 ? automatic : threads);
+  owned = std::make_unique<oneapi::tbb::task_arena>(threads == 0 ? automatic : arena_threads(threads));
   return owned.get();
 }
 
@@ -200,6 +212,9 @@ const StepSummary& SmcFilter::step(const BinghamMixture& measurement) {
 
 std::string MultiplyReduceOptions::validate() const {
   if (n_max < 1) return "MultiplyReduceOptions: n_max must be >= 1";
+  if (n_max > kMaxNmax)
+    return "MultiplyReduceOptions: n_max = " + std::to_string(n_max) + " must be <= 2^24 (the reduction's n x n tables of "
+           "N_max x measurement components would not fit)";
   if (auto e = check_threads(threads); !e.empty()) return "MultiplyReduceOptions: " + e;
   if (auto e = reduction.validate(); !e.empty()) return "MultiplyReduceOptions.reduction: " + e;
   return {};
@@ -233,6 +248,11 @@ const StepSummary& MultiplyReduceFilter::step(const BinghamMixture& measurement)
     // when a measurement is larger than any before: the first step pays, later ones never allocate.
     const std::size_t largest = std::max(options_.n_max, posterior_.size()) * measurement.size();
     if (largest > reserved_product_) {
+      if (largest > MultiplyReduceOptions::kMaxProductComponents)  // n_max <= 2^24: no overflow above
+        throw std::invalid_argument("MultiplyReduceOptions: n_max = " + std::to_string(options_.n_max) + " times " +
+                                    std::to_string(measurement.size()) +
+                                    " measurement components is more than 2^28 product components (the "
+                                    "reduction's n x n tables would not fit size_t)");
       multiplier_.reserve(largest);
       product_.reserve(largest);
       reducer_->reserve(largest);

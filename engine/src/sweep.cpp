@@ -126,6 +126,10 @@ std::string_view model_name(SweepModel m) {
 }
 
 std::string SweepGrid::validate() const {
+  // The expanded grid (parametrizations()) must fit a vector.
+  if (const double runs = parametrization_count(*this); runs > static_cast<double>(std::vector<Parametrization>().max_size()))
+    return "particles, n_max, product_weights, gaussian_alpha, symmetric_alpha, kappa: " + num(runs) +
+           " parametrizations are too many (the expanded grid would not fit size_t)";
   for (std::size_t m : particles)
     if (m < 2 || m > kMaxParticles)  // SmcOptions needs >= 2: checked here, before any run starts
       return "particles: " + std::to_string(m) + " is out of range (expected 2 to " + std::to_string(kMaxParticles) + ")";
@@ -159,6 +163,14 @@ std::string SweepGrid::validate() const {
       return "kappa: " + num(k) + " is out of range (expected a finite concentration < 0 and >= " +
              num(kMinConcentration) + ")";
   return {};
+}
+
+double parametrization_count(const SweepGrid& grid) {
+  const double models = (static_cast<double>(grid.gaussian_alpha.size()) + static_cast<double>(grid.symmetric_alpha.size())) *
+                        static_cast<double>(grid.kappa.size());
+  return static_cast<double>(grid.particles.size()) * models +
+         static_cast<double>(grid.n_max.size()) * static_cast<double>(grid.product_weights.size()) * models +
+         (grid.baselines ? 2 + models : 0);
 }
 
 SweepGrid table1_grid() { return SweepGrid{}; }
@@ -376,7 +388,7 @@ std::vector<SweepMetrics> run_sweep(std::span<const Parametrization> all, std::s
   std::vector<std::vector<double>> errors(pairs);
   std::mutex progress_mutex;
   std::size_t done = 0;
-  oneapi::tbb::task_arena arena(options.threads == 0 ? oneapi::tbb::task_arena::automatic : options.threads);
+  oneapi::tbb::task_arena arena(options.threads == 0 ? oneapi::tbb::task_arena::automatic : arena_threads(options.threads));
   arena.execute([&] {
     // The heavy SMC pairs come first in the grid; grain 1 with simple_partitioner lets idle threads take
     // any pair left, so the long ones do not end up serialized on one thread at the end.

@@ -59,6 +59,8 @@ std::string EgiGrid::validate() const {
 
 std::string EgiOptions::validate() const {
   if (samples < 1) return "EgiOptions: samples must be >= 1";
+  if (samples > std::vector<double>().max_size())  // one double per sample and coordinate
+    return "EgiOptions: samples = " + std::to_string(samples) + " is too many (its buffers would not fit size_t)";
   if (!point.allFinite() || !(point.norm() > 0)) return "EgiOptions: point must be finite and nonzero";
   if (std::string e = grid.validate(); !e.empty()) return e;
   return sampling.validate();

@@ -23,6 +23,8 @@ std::string RefineOptions::validate() const {
 
 std::string MapOptions::validate() const {
   if (samples < 1) return "MapOptions.samples must be >= 1 (got 0)";
+  if (samples > std::vector<double>().max_size())
+    return "MapOptions.samples = " + std::to_string(samples) + " is too many (its buffers would not fit size_t)";
   if (const std::string e = sampling.validate(); !e.empty()) return "MapOptions.sampling: " + e;
   if (const std::string e = refinement.validate(); !e.empty()) return "MapOptions.refinement: " + e;
   if (ranking_precision != Precision::float32 && ranking_precision != Precision::float64)

@@ -389,6 +389,8 @@ QuaternionArray<double> sample(const Bingham& b, std::size_t n, std::uint64_t se
                                const SamplingOptions& options) {
   if (const std::string error = options.validate(); !error.empty())
     throw std::invalid_argument(error);
+  if (n > std::vector<double>().max_size())
+    throw std::invalid_argument("sample: n = " + std::to_string(n) + " is too many (its buffers would not fit size_t)");
   QuaternionArray<double> samples(n);
   sample(b, seed, samples.mutable_view(), options);
   return samples;

@@ -154,6 +154,8 @@ std::string_view object_name(ViewObject object) { return object == ViewObject::b
 std::string RotationExperimentOptions::validate() const {
   const std::string who = "RotationExperimentOptions: ";
   if (views == 0) return who + "views = 0 (expected at least 1)";
+  if (views > kMaxSyntheticViews)
+    return who + "views = " + std::to_string(views) + " is too many (at most 2^40: the buffers would not fit)";
   if (!(std::isfinite(error_quantile_deg) && error_quantile_deg > 0 && error_quantile_deg <= 90))
     return who + "error_quantile_deg = " + format_number(error_quantile_deg) + " must be in (0, 90] degrees";
   if (!(quantile_probability > 0 && quantile_probability < 1))
@@ -281,6 +283,9 @@ std::string ViewExperimentOptions::validate() const {
   const std::string who = "ViewExperimentOptions: ";
   if (sequences == 0) return who + "sequences = 0 (expected at least 1)";
   if (views == 0) return who + "views = 0 (expected at least 1)";
+  if (views > kMaxSyntheticViews || sequences > kMaxSyntheticViews || views * sequences > kMaxSyntheticViews)
+    return who + "views x sequences = " + std::to_string(views) + " x " + std::to_string(sequences) +
+           " is too many (at most 2^40 views in all: the buffers would not fit)";
   if (!(std::isfinite(view_sigma_deg) && view_sigma_deg > 0 && view_sigma_deg <= 180))
     return who + "view_sigma_deg = " + format_number(view_sigma_deg) + " must be in (0, 180] degrees";
   if (!(symmetry_confusion >= 0 && symmetry_confusion <= 1))

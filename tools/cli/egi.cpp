@@ -1,6 +1,7 @@
 // bmm egi: the EGI plot of a Bingham or a Bingham mixture (paper Figs. 1-2, bmm/models/egi.hpp) as a
 // PNG heat map with a colour bar; a JSON summary (peak direction and density) goes to stdout.
 #include "common.hpp"
+#include "limits.hpp"
 #include "png.hpp"
 #include "raster.hpp"
 
@@ -16,8 +17,7 @@
 namespace bmm::cli {
 namespace {
 
-/// Upper bounds: n beyond 1e9 is minutes of sampling and 8 GB of quaternions.
-constexpr std::uint64_t kMaxSamples = 1000000000;
+/// Upper bound of each --bins count (their product: EgiGrid's 2^26).
 constexpr std::uint64_t kMaxBins = 8192;
 
 struct EgiArgs {
@@ -51,7 +51,7 @@ void run_egi(const EgiArgs& args) {
   require(args.file, "INPUT.json (a Bingham or mixture JSON file)");
   require(args.out, "-o OUT.png");
   EgiOptions options;
-  options.samples = static_cast<std::size_t>(parse_count(args.n, "-n", kMaxSamples));
+  options.samples = static_cast<std::size_t>(parse_count(args.n, "-n", kMaxEgiSamples));
   if (options.samples < 1) throw std::invalid_argument("-n: must be >= 1");
   options.seed = parse_count(args.seed, "--seed");
   const std::vector<double> p = parse_numbers(args.point, 3, "--point");
@@ -65,6 +65,8 @@ void run_egi(const EgiArgs& args) {
   HeatMapOptions picture;
   picture.width = side_flag(args.width, "--width");
   picture.height = side_flag(args.height, "--height");
+  check_memory("egi", egi_memory({options.samples, options.grid.size(), static_cast<std::uint64_t>(picture.width),
+                                   static_cast<std::uint64_t>(picture.height)}));
   std::size_t reduce_to = 0;
   if (!args.reduce.empty()) {
     reduce_to = static_cast<std::size_t>(parse_count(args.reduce, "--reduce", UINT32_MAX));
@@ -119,15 +121,16 @@ void add_egi_command(CLI::App& app, Commands& commands) {
       ->type_name("INPUT.json");
   cmd->add_option("-o,--output", args->out, "(required) the PNG file, written atomically (nothing on error)")
       ->type_name("OUT.png");
-  cmd->add_option("-n,--count", args->n, "number of sampled rotations (default 100000, the paper's)")->type_name("N");
+  cmd->add_option("-n,--count", args->n, "number of sampled rotations (default 100000, the paper's; at most 10^9 and the memory limit)")->type_name("N");
   cmd->add_option("--seed", args->seed, "64-bit seed of the sampler (default 0)")->type_name("S");
   cmd->add_option("--point", args->point, "the base point p, normalized (default 1,1,1: the paper's)")
       ->type_name("X,Y,Z");
   cmd->add_option("--bins", args->bins,
-                  "equal-area histogram: LON columns of longitude, LAT bands of equal z (default 360,180)")
+                  "equal-area histogram: LON columns of longitude, LAT bands of equal z (default 360,180; each at most 8192, "
+                  "LON x LAT at most 2^26)")
       ->type_name("LON,LAT");
-  cmd->add_option("--width", args->width, "image width in pixels (default 900)")->type_name("W");
-  cmd->add_option("--height", args->height, "image height in pixels (default 460)")->type_name("H");
+  cmd->add_option("--width", args->width, "image width in pixels (default 900, at most 8192)")->type_name("W");
+  cmd->add_option("--height", args->height, "image height in pixels (default 460, at most 8192)")->type_name("H");
   cmd->add_option("--reduce", args->reduce,
                   "first reduce the mixture to at most N components with Runnalls' greedy merge (paper eq. 14, Fig. 2)")
       ->type_name("N");

@@ -12,6 +12,7 @@
 // they need rotation measurements and know no symmetry) and histogram (the exact posterior of the
 // chosen model on a fixed rotation grid, its MAP the grid rotation of largest posterior).
 #include "common.hpp"
+#include "limits.hpp"
 
 #include "bmm/engine/baselines.hpp"
 #include "bmm/engine/filters.hpp"
@@ -51,7 +52,6 @@ constexpr double kAlphaRenormalizeTolerance = 0.02;
 /// Upper bounds for the integer flags: far above any use, low enough that nothing absurd is allocated.
 constexpr std::uint64_t kMaxFolds = 1000;
 constexpr std::uint64_t kMaxThreads = 1024;
-constexpr std::uint64_t kMaxGrid = 100000000;  // HistogramOptions::validate's bound
 
 struct FuseArgs {
   std::string sequence;
@@ -274,15 +274,15 @@ Setup parse_setup(const FuseArgs& args) {
   if (!args.seed.empty()) s.seed = parse_count(args.seed, "--seed");
   if (!args.threads.empty()) s.threads = static_cast<int>(parse_count(args.threads, "--threads", kMaxThreads));
   if (!args.particles.empty()) {
-    s.particles = static_cast<std::size_t>(parse_count(args.particles, "--particles"));
+    s.particles = static_cast<std::size_t>(parse_count(args.particles, "--particles", kMaxFuseParticles));
     if (s.particles == 0) throw std::invalid_argument("--particles: must be >= 1");
   }
   if (!args.nmax.empty()) {
-    s.n_max = static_cast<std::size_t>(parse_count(args.nmax, "--nmax"));
+    s.n_max = static_cast<std::size_t>(parse_count(args.nmax, "--nmax", kMaxFuseNmax));
     if (s.n_max == 0) throw std::invalid_argument("--nmax: must be >= 1");
   }
   if (!args.grid.empty()) {
-    s.grid = static_cast<std::size_t>(parse_count(args.grid, "--grid", kMaxGrid));
+    s.grid = static_cast<std::size_t>(parse_count(args.grid, "--grid", kMaxFuseGrid));
     if (s.grid == 0) throw std::invalid_argument("--grid: must be >= 1");
   }
   s.truth = parse_truth(args.truth);
@@ -461,6 +461,23 @@ struct ViewEstimate {
   nlohmann::ordered_json summary;
 };
 
+// What sizes the run's memory (limits.hpp), known before the sequence is read.
+FuseSize fuse_size(const Setup& s, std::size_t directions) {
+  FuseSize size;
+  size.threads = s.threads;
+  size.method = s.filter == FilterKind::smc ? FuseMethod::smc
+                : s.filter == FilterKind::mr ? FuseMethod::mr
+                : s.filter == FilterKind::histogram ? FuseMethod::histogram
+                                                    : FuseMethod::baseline;
+  size.particles = s.particles;
+  size.n_max = s.n_max;
+  size.grid = s.grid;
+  size.components = s.model == ModelKind::gaussian    ? 2
+                    : s.model == ModelKind::symmetric ? static_cast<std::uint64_t>(s.folds) + 1
+                                                      : directions;
+  return size;
+}
+
 void run_fuse(const FuseArgs& args) {
   check_stdin_once({args.sequence, args.directions});
   const Setup setup = parse_setup(args);
@@ -470,6 +487,7 @@ void run_fuse(const FuseArgs& args) {
     const Input input = read_input(args.directions);
     directions = io::parse_directions_csv(input.text, input.source);
   }
+  check_memory("fuse", fuse_memory(fuse_size(setup, directions.size())));
   const Measurements measurements = read_measurements(args.sequence, setup.model, setup.filter);
   if (setup.model == ModelKind::views && measurements.classifications.direction_count != directions.size()) {
     const std::size_t D = measurements.classifications.direction_count;
@@ -492,7 +510,7 @@ void run_fuse(const FuseArgs& args) {
   }
   MapEstimator map_estimator{MapOptions{}};
   // The MAP search runs on the filter's thread count too (its result does not depend on it).
-  oneapi::tbb::task_arena arena(setup.threads == 0 ? oneapi::tbb::task_arena::automatic : setup.threads);
+  oneapi::tbb::task_arena arena(setup.threads == 0 ? oneapi::tbb::task_arena::automatic : arena_threads(setup.threads));
 
   if (!setup.alpha_note.empty()) std::cerr << "bmm fuse: note: " << setup.alpha_note << '\n';
   if (!args.json) write_stdout(setup.truth ? "view,w,x,y,z,error_deg\n" : "view,w,x,y,z\n");
@@ -599,13 +617,14 @@ void add_fuse_command(CLI::App& app, Commands& commands) {
                   "folds); sum 1 (within 2%: divided by the sum, with a note)")
       ->type_name("A1,A2,...");
   cmd->add_option("--particles", args->particles,
-                  "smc only: particles M (default " + std::to_string(smc.particles) + ")")
+                  "smc only: particles M (default " + std::to_string(smc.particles) + ", at most 10^8 and the memory limit)")
       ->type_name("M");
   cmd->add_option("--nmax", args->nmax,
-                  "mr only: components kept after each step, N_max (default " + std::to_string(mr.n_max) + ")")
+                  "mr only: components kept after each step, N_max (default " + std::to_string(mr.n_max) +
+                      ", at most 10^4 and the memory limit)")
       ->type_name("N");
   cmd->add_option("--grid", args->grid,
-                  "histogram only: rotations G of its super-Fibonacci grid, at most 10^8 (default " +
+                  "histogram only: rotations G of its super-Fibonacci grid, at most 10^7 (default " +
                       std::to_string(HistogramOptions{}.rotations) +
                       ": spacing 2 (pi^2/G)^(1/3) rad = 3.7 deg)")
       ->type_name("G");
@@ -629,7 +648,7 @@ void add_fuse_command(CLI::App& app, Commands& commands) {
                   "derived from S and v); same output on any thread count")
       ->type_name("S");
   cmd->add_option("--threads", args->threads,
-                  "smc, mr: threads of the filter and the MAP search; 0 = all cores (default)")
+                  "smc, mr: threads of the filter and the MAP search; 0 = all cores (default), more than the cores: the cores")
       ->type_name("T");
   cmd->add_flag("--json", args->json,
                 "JSON lines instead of CSV: view, w, x, y, z, [error_deg,] log_density (null for raw, average) "

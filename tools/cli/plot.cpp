@@ -2,6 +2,7 @@
 // `bmm fuse --truth` writes (view,w,x,y,z,error_deg) or from a `bmm synth` truth.json (the raw
 // measurement errors, "measurements": [{"view", "error_deg"}, ...]).
 #include "common.hpp"
+#include "limits.hpp"
 #include "png.hpp"
 #include "raster.hpp"
 
@@ -110,6 +111,7 @@ void run_plot(const PlotArgs& args) {
   if (options.width < 1 || options.height < 1)
     throw std::invalid_argument(std::string(options.width < 1 ? "--width" : "--height") + ": 0 pixels (expected 1 to " +
                                 std::to_string(kMaxImageSide) + ")");
+  check_memory("plot-errors", plot_memory({static_cast<std::uint64_t>(options.width), static_cast<std::uint64_t>(options.height)}));
   options.log_y = args.log_y;
   options.legend = !args.no_legend;
   options.legend_below = args.legend_below;
@@ -176,8 +178,8 @@ void add_plot_errors_command(CLI::App& app, Commands& commands) {
   cmd->add_flag("--no-legend", args->no_legend, "leave out the legend (many curves of one kind)");
   cmd->add_flag("--legend-below", args->legend_below,
                 "the legend under the plot, not in its top right corner (the image grows by one row per curve)");
-  cmd->add_option("--width", args->width, "image width in pixels (default 800)")->type_name("W");
-  cmd->add_option("--height", args->height, "image height in pixels (default 500)")->type_name("H");
+  cmd->add_option("--width", args->width, "image width in pixels (default 800, at most 8192)")->type_name("W");
+  cmd->add_option("--height", args->height, "image height in pixels (default 500, at most 8192)")->type_name("H");
   cmd->footer("A JSON summary goes to stdout: per curve the mean and max error, and the paper's metric, the mean "
               "and max over the last ten views.");
   commands.push_back({cmd, [args] { run_plot(*args); }});

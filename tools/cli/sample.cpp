@@ -1,5 +1,6 @@
 // bmm sample: draws from a Bingham distribution read from JSON, writes CSV w,x,y,z.
 #include "common.hpp"
+#include "limits.hpp"
 
 #include "bmm/io/samples_csv.hpp"
 #include "bmm/models/sampling.hpp"
@@ -44,8 +45,9 @@ void run_sample(const SampleArgs& args) {
   require(args.file, "B.json (the Bingham JSON file)");
   require(args.n, "-n");
   const SamplingOptions options = sampling_options(args);
-  const std::uint64_t n = parse_count(args.n, "-n");
+  const std::uint64_t n = parse_count(args.n, "-n", kMaxSampleCount);
   const std::uint64_t seed = parse_count(args.seed, "--seed");
+  check_memory("sample", sample_memory(n));
   const Bingham b = read_bingham(args.file);
   const QuaternionArray<double> samples = sample(b, static_cast<std::size_t>(n), seed, options);
   io::write_samples_csv(std::cout, samples);
@@ -62,7 +64,7 @@ void add_sample_command(CLI::App& app, Commands& commands) {
   cmd->add_option("file", args->file,
                   "(required) Bingham JSON {\"kappa\": [k1, k2, k3], \"V\": [v1, v2, v3, v4]}; - = stdin")
       ->type_name("B.json");
-  cmd->add_option("-n,--count", args->n, "(required) number of samples")->type_name("N");
+  cmd->add_option("-n,--count", args->n, "(required) number of samples, at most 10^9 and the memory limit")->type_name("N");
   cmd->add_option("--seed", args->seed,
                   "64-bit seed (default 0); the output depends only on (seed, N, options), "
                   "not on the thread count")

@@ -13,6 +13,7 @@
 // metrics (MPI_Gatherv of doubles) and writes the table: the same bytes as one process with the same
 // seed, because every (parametrization, sequence) pair is seeded by its grid indices alone.
 #include "common.hpp"
+#include "limits.hpp"
 
 #include "bmm/engine/sweep.hpp"
 #include "bmm/io/sequence.hpp"
@@ -24,6 +25,7 @@
 #include <mpi.h>
 #endif
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -153,6 +155,45 @@ Setup parse_setup(const SweepArgs& args) {
   }
   if (const std::string e = s.options.validate(); !e.empty()) throw std::invalid_argument(e);
   return s;
+}
+
+// The grid's size against the documented maxima and the memory limit (limits.hpp), before the grid
+// is expanded or anything runs.
+void check_sweep_size(const Setup& s, const SweepArgs& args) {
+  const std::string where = args.config.empty() ? "--table" : args.config;
+  const double runs = parametrization_count(s.grid);
+  const double pairs = runs * static_cast<double>(s.sequences.size());
+  if (runs > static_cast<double>(kMaxSweepRuns))
+    throw std::invalid_argument(where + ": the grid has " + format_number(runs) + " runs; at most " +
+                                std::to_string(kMaxSweepRuns) + " (particles, n_max x product_weights and the baselines, "
+                                "times the alphas, times kappa)");
+  if (pairs > static_cast<double>(kMaxSweepPairs))
+    throw std::invalid_argument(where + ": " + format_number(runs) + " runs x " + std::to_string(s.sequences.size()) +
+                                " sequences = " + format_number(pairs) + " runs of a filter; at most " +
+                                std::to_string(kMaxSweepPairs));
+  if (s.options.map.samples > kMaxSweepMapSamples)
+    throw std::invalid_argument(where + ": field \"map_samples\": " + std::to_string(s.options.map.samples) +
+                                " is too large (at most " + std::to_string(kMaxSweepMapSamples) + ")");
+  const bool histogram = s.grid.baselines && runs > 2;
+  if (histogram && s.options.histogram.rotations > kMaxSweepGrid)
+    throw std::invalid_argument(where + ": field \"histogram_rotations\": " + std::to_string(s.options.histogram.rotations) +
+                                " is too large (at most " + std::to_string(kMaxSweepGrid) + ")");
+  SweepSize size;
+  size.runs = static_cast<std::uint64_t>(runs);
+  size.sequences = s.sequences.size();
+  std::size_t longest = 0;
+  for (const auto& q : s.sequences) longest = std::max(longest, q.measurements.size());
+  size.late_errors = std::min(s.options.late_views, longest);
+  const bool models = !s.grid.kappa.empty() && !(s.grid.gaussian_alpha.empty() && s.grid.symmetric_alpha.empty());
+  if (models && !s.grid.particles.empty())
+    size.max_particles = *std::max_element(s.grid.particles.begin(), s.grid.particles.end());
+  if (models && !s.grid.n_max.empty() && !s.grid.product_weights.empty())
+    size.max_nmax = *std::max_element(s.grid.n_max.begin(), s.grid.n_max.end());
+  size.components = s.grid.symmetric_alpha.empty() ? 2 : std::max<std::uint64_t>(2, static_cast<std::uint64_t>(s.grid.symmetry_folds) + 1);
+  size.grid = histogram ? s.options.histogram.rotations : 0;
+  size.map_samples = size.max_particles > 0 || size.max_nmax > 0 ? s.options.map.samples : 0;
+  size.threads = s.options.threads;
+  check_memory("sweep", sweep_memory(size));
 }
 
 // Temporary in the target's directory, then rename: a reader never sees a half-written table.
@@ -296,6 +337,7 @@ void run_sweep_command(const SweepArgs& args) {
   std::exception_ptr setup_error;
   try {
     setup = parse_setup(args);
+    check_sweep_size(setup, args);
     grid = parametrizations(setup.grid);
   } catch (...) {
     setup_error = std::current_exception();
@@ -379,11 +421,11 @@ void add_sweep_command(CLI::App& app, Commands& commands) {
   cmd->add_option("--seed", args->seed,
                   "64-bit seed (default 0); each run's streams derive from (S, its grid index, sequence index)")
       ->type_name("S");
-  cmd->add_option("--threads", args->threads, "threads; 0 = all cores (default); the table does not depend on it")
+  cmd->add_option("--threads", args->threads, "threads; 0 = all cores (default), more than the cores: the cores; the table does not depend on it")
       ->type_name("T");
   cmd->add_option("--csv", args->csv, "write the ranked table as CSV (all rows) to FILE")->type_name("FILE");
   cmd->add_option("--markdown", args->markdown, "write the ranked table as Markdown to FILE")->type_name("FILE");
-  cmd->add_option("--top", args->top, "Markdown: only the best N rows (default all)")->type_name("N");
+  cmd->add_option("--top", args->top, "Markdown: only the best N rows (default all; any N, more than the rows = all)")->type_name("N");
 #ifdef BMM_WITH_MPI
   const std::string mpi = "This bmm is built with MPI: under mpirun the grid is split across the ranks and rank 0 "
                           "writes the same table as one process.";

@@ -16,6 +16,7 @@
 // Test hook: BMM_SYNTH_TEST_FAIL_INSTALL=k makes the k-th install rename (1-based) fail as if the
 // system refused it, so that the roll-back can be tested (tests/test_cli_synth.cpp).
 #include "common.hpp"
+#include "limits.hpp"
 
 #include "bmm/io/sequence.hpp"
 #include "bmm/io/text.hpp"
@@ -296,6 +297,7 @@ void run_synth(const SynthArgs& args) {
                                   " flips fall in the last " + std::to_string(o.late_views) + " views, the others before them)");
     if (const std::string e = o.validate(); !e.empty())
       throw std::invalid_argument("--views " + std::to_string(o.views) + ": " + e);
+    check_memory("synth", synth_memory({false, o.views, 1}));
     const RotationExperiment e = generate_rotation_experiment(o);
     files = rotation_files(*rotation_object, o, e);
     summary["truth"] = quaternion_json(e.truth);
@@ -312,6 +314,7 @@ void run_synth(const SynthArgs& args) {
     o.seed = seed;
     if (!args.views.empty()) o.views = count_flag(args.views, "--views", kMaxViews);
     if (!args.sequences.empty()) o.sequences = count_flag(args.sequences, "--sequences", kMaxSequences);
+    check_memory("synth", synth_memory({true, o.views, o.sequences}));
     const ViewExperiment e = generate_view_experiment(o);
     files = view_files(object, o, e);
     OrderedJson truths = OrderedJson::array();

@@ -56,6 +56,12 @@ struct StepSummary {
   int threads_used = 0;             ///< the arena's concurrency (the host arena's, if one was given)
 };
 
+/// The concurrency an arena asked for `threads` threads gets (0 = all cores): `threads`, but at most
+/// oneTBB's max_allowed_parallelism (the cores, unless a tbb::global_control changes it), so that
+/// asking for more threads than cores starts none beyond them and oneTBB prints no warning. Every
+/// arena of the library (filters, sweep) is sized by it; results do not depend on the thread count.
+int arena_threads(int threads);
+
 /// The interface both filters implement.
 class OrientationFilter {
  public:
@@ -75,7 +81,7 @@ struct SmcOptions {
   std::size_t particles = 100000;
   /// Base seed; step t's stages draw from streams derived from (seed, t, stage).
   std::uint64_t seed = 0;
-  /// Threads of the filter's task_arena; 0 = all cores.
+  /// Threads of the filter's task_arena; 0 = all cores; more than the cores: the cores (arena_threads).
   int threads = 0;
   /// If set, the filter runs its parallel stages in this arena (e.g. the host application's own,
   /// to share its thread budget) instead of creating one; `threads` is then ignored. Not owned: it
@@ -132,9 +138,13 @@ class SmcFilter final : public OrientationFilter {
 };
 
 struct MultiplyReduceOptions {
-  /// Components kept after each step, N_max (paper: {1, 5, 10}).
+  /// Largest N_max: the reduction keeps n x n tables of the n = N_max x (measurement components)
+  /// product components, which must fit size_t (step() checks n itself: std::invalid_argument).
+  static constexpr std::size_t kMaxNmax = std::size_t{1} << 24;
+  static constexpr std::size_t kMaxProductComponents = std::size_t{1} << 28;
+  /// Components kept after each step, N_max (paper: {1, 5, 10}); in [1, kMaxNmax].
   std::size_t n_max = 10;
-  /// Threads of the filter's task_arena; 0 = all cores.
+  /// Threads of the filter's task_arena; 0 = all cores; more than the cores: the cores (arena_threads).
   int threads = 0;
   /// If set, the filter runs its parallel stages in this arena (e.g. the host application's own,
   /// to share its thread budget) instead of creating one; `threads` is then ignored. Not owned: it

@@ -90,6 +90,10 @@ struct SweepGrid {
 SweepGrid table1_grid();
 SweepGrid table3_grid();
 
+/// How many parametrizations parametrizations(grid) gives, without expanding it (a double: no
+/// overflow for any list sizes). Not validated.
+double parametrization_count(const SweepGrid& grid);
+
 /// The grid expanded in the documented order. Validates (std::invalid_argument).
 std::vector<Parametrization> parametrizations(const SweepGrid& grid);
 
@@ -103,7 +107,8 @@ struct SweepSequence {
 struct SweepOptions {
   std::uint64_t seed = 0;
   /// Threads of the sweep (tbb::parallel_for over (parametrization, sequence) pairs; every filter runs
-  /// with threads = 1 in the worker's arena); 0 = all cores. The result does not depend on it.
+  /// with threads = 1 in the worker's arena); 0 = all cores; more than the cores: the cores (arena_threads in
+  /// filters.hpp). The result does not depend on it.
   int threads = 0;
   /// L, the late window of the metrics (paper: 10). >= 1.
   std::size_t late_views = 10;

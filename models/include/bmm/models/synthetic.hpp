@@ -130,8 +130,12 @@ enum class RotationNoise {
   heavy,     ///< scale mixture: a fraction outlier_fraction of views with sigma times outlier_scale
 };
 
+/// The most views an experiment generates (RotationExperimentOptions::views, ViewExperimentOptions'
+/// views x sequences): their buffers must fit size_t (validate() rejects more).
+inline constexpr std::size_t kMaxSyntheticViews = std::size_t{1} << 40;
+
 struct RotationExperimentOptions {
-  /// Measurements z_0..z_{views-1}. The paper: 20.
+  /// Measurements z_0..z_{views-1}, at most kMaxSyntheticViews. The paper: 20.
   std::size_t views = 20;
   /// theta_p: a fraction quantile_probability of the rotation errors |omega| lie below it, degrees,
   /// in (0, 90]. The paper: valve and control 4.4, filter 6.9.
@@ -198,7 +202,7 @@ std::vector<Eigen::Vector3d> training_view_directions();
 struct ViewExperimentOptions {
   /// Sequences, each with its own truth. The paper: 20.
   std::size_t sequences = 20;
-  /// Views per sequence. The paper: 20.
+  /// Views per sequence (views x sequences at most kMaxSyntheticViews). The paper: 20.
   std::size_t views = 20;
   /// s, the angular width of the confusion between directions, degrees, > 0.
   double view_sigma_deg = 12;
