@@ -7,6 +7,7 @@
 
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -52,12 +53,13 @@ struct Run {
   int status = -1;  // exit status, or -1 if the process did not exit normally
   std::string out, err;
   std::string out_path;
+  long peak_rss_kb = 0;  // the child's peak resident set (wait4's ru_maxrss), kilobytes
 };
 
 // Runs `bmm args...` with stdin from `stdin_path`, stdout into `stdout_path` (default: a file in
-// `dir`), stderr into a file in `dir`.
+// `dir`), stderr into a file in `dir`, and `env` ("NAME=VALUE") added to the environment.
 inline Run run_bmm(const TempDir& dir, const std::vector<std::string>& args, std::string stdout_path = "",
-            const std::string& stdin_path = "/dev/null") {
+            const std::string& stdin_path = "/dev/null", const std::vector<std::string>& env = {}) {
   REQUIRE_MESSAGE(std::string(BMM_CLI_PATH) != "", "the bmm tool was not built (BMM_BUILD_TOOLS=OFF)");
   static int counter = 0;
   ++counter;
@@ -76,14 +78,21 @@ inline Run run_bmm(const TempDir& dir, const std::vector<std::string>& args, std
   posix_spawn_file_actions_addopen(&actions, 0, stdin_path.c_str(), O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&actions, 1, stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_addopen(&actions, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<std::string> env_storage = env;
+  for (char** e = environ; *e; ++e) env_storage.emplace_back(*e);  // the first of a name wins (glibc getenv)
+  std::vector<char*> envp;
+  for (auto& e : env_storage) envp.push_back(e.data());
+  envp.push_back(nullptr);
   pid_t pid = 0;
-  const int spawned = posix_spawn(&pid, BMM_CLI_PATH, &actions, nullptr, argv.data(), environ);
+  const int spawned = posix_spawn(&pid, BMM_CLI_PATH, &actions, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&actions);
   REQUIRE_MESSAGE(spawned == 0, "posix_spawn " << BMM_CLI_PATH << " failed: " << spawned);
   int wstatus = 0;
-  REQUIRE(waitpid(pid, &wstatus, 0) == pid);
+  struct rusage usage {};
+  REQUIRE(wait4(pid, &wstatus, 0, &usage) == pid);
 
   Run r;
+  r.peak_rss_kb = usage.ru_maxrss;
   r.status = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
   if (capture_out) r.out = slurp(stdout_path);
   r.err = slurp(err_path);
