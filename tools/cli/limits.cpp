@@ -106,7 +106,7 @@ void check_memory(std::string_view command, const MemoryEstimate& estimate) {
 // "Limits") and rounded up.
 
 namespace {
-constexpr double kBase = 24e6;       // the process: libraries, the measurement model, the MAP search (50,000 samples)
+constexpr double kBase = 12e6;       // the process: libraries, the measurement model, the MAP search (50,000 samples)
 constexpr double kPerThread = 1e6;   // a oneTBB worker: its stack and scratch
 constexpr double kPerParticle = 240;                     // SMC: particles, ancestors, weights, fit buffers
 constexpr double kPerProductComponent = 3000;            // M+R: product, multiplier and reducer per component
