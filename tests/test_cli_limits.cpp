@@ -7,6 +7,18 @@
 #include <doctest/doctest.h>
 #include "cli_process.hpp"
 
+#include "bmm/engine/filters.hpp"
+#include "bmm/engine/sweep.hpp"
+#include "bmm/models/egi.hpp"
+#include "bmm/models/map_estimate.hpp"
+#include "bmm/models/measurement_models.hpp"
+#include "bmm/models/sampling.hpp"
+#include "bmm/models/synthetic.hpp"
+
+#include <oneapi/tbb/global_control.h>
+
+#include <stdexcept>
+
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -217,3 +229,54 @@ TEST_CASE("stderr is empty on success with more threads than cores (no oneTBB wa
   succeeds(f, {"sweep", f.seq, kTruth, "--config", config, "--threads", "64"});
 }
 
+
+TEST_CASE("library options reject sizes whose buffers would not fit size_t, naming the option") {
+  bmm::MultiplyReduceOptions mr;
+  mr.n_max = bmm::MultiplyReduceOptions::kMaxNmax;
+  CHECK(mr.IsValid());
+  mr.n_max = bmm::MultiplyReduceOptions::kMaxNmax + 1;
+  CHECK(mr.validate().find("n_max") != std::string::npos);
+  CHECK_THROWS_AS(bmm::MultiplyReduceFilter{mr}, std::invalid_argument);
+
+  bmm::EgiOptions egi;
+  egi.samples = SIZE_MAX;
+  CHECK(egi.validate().find("samples") != std::string::npos);
+  bmm::MapOptions map;
+  map.samples = SIZE_MAX;
+  CHECK(map.validate().find("MapOptions.samples") != std::string::npos);
+  CHECK_THROWS_AS(bmm::sample(bmm::Bingham::uniform(), SIZE_MAX, 0), std::invalid_argument);
+
+  bmm::RotationExperimentOptions rotations;
+  rotations.views = bmm::kMaxSyntheticViews + 1;
+  CHECK(rotations.validate().find("views") != std::string::npos);
+  bmm::ViewExperimentOptions views;
+  views.views = std::size_t{1} << 30;
+  views.sequences = std::size_t{1} << 20;  // 2^50 views in all
+  CHECK(views.validate().find("views x sequences") != std::string::npos);
+  views.views = std::size_t{1} << 62;  // the product would wrap
+  views.sequences = 4;
+  CHECK(!views.IsValid());
+
+  bmm::SweepGrid grid;
+  CHECK(bmm::parametrization_count(grid) == 72 + 20);
+  CHECK(bmm::parametrization_count(bmm::table3_grid()) == 168 + 44);
+}
+
+TEST_CASE("arena_threads: the requested count, at most the allowed parallelism") {
+  const int cores = static_cast<int>(
+      oneapi::tbb::global_control::active_value(oneapi::tbb::global_control::max_allowed_parallelism));
+  CHECK(bmm::arena_threads(1) == 1);
+  CHECK(bmm::arena_threads(0) == cores);
+  CHECK(bmm::arena_threads(64 * cores) == cores);
+  {
+    const oneapi::tbb::global_control more(oneapi::tbb::global_control::max_allowed_parallelism, 3 * cores);
+    CHECK(bmm::arena_threads(64 * cores) == 3 * cores);  // a host that allows more gets more
+  }
+  bmm::SmcOptions o;
+  o.particles = 1000;
+  o.threads = 64 * cores;
+  bmm::SmcFilter f(o);
+  f.step(bmm::GaussianMeasurementModel{}.measurement_mixture(bmm::Quaternion(0.5, 0.5, 0.5, 0.5)));
+  CHECK(f.last_summary().threads_requested == 64 * cores);
+  CHECK(f.last_summary().threads_used == cores);
+}
