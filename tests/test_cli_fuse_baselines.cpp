@@ -344,8 +344,8 @@ TEST_CASE("fuse baselines: flags that do not apply, bad grids and meaningless co
   check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--threads", "2"},
               kFuseError, {"--threads", "--filter histogram"});
   check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--grid", "0"}, kFuseError, {"--grid", ">= 1"});
-  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--grid", "100000001"},
-              kFuseError, {"--grid", "too large", "at most 100000000"});
+  check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--grid", "10000001"},
+              kFuseError, {"--grid", "too large", "at most 10000000"});
   check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", g, "--grid", "1e5"}, kFuseError,
               {"--grid", "'1e5'"});
   check_fails(dir, {"fuse", seq, "--filter", "histogram", "--model", "views"}, kFuseError,

@@ -131,6 +131,8 @@ TEST_CASE("every size flag above its documented maximum is refused up front, nam
   refused(f, {"sample", f.bingham, "-n", "1000000000000000"}, "sample", {"-n"});
   refused(f, {"sample", f.bingham, "-n", "10", "--method", "mh", "--burn-in", "1000001"}, "sample", {"burn_in"});
   refused(f, {"sample", f.bingham, "-n", "10", "--method", "mh", "--thinning", "10001"}, "sample", {"thinning"});
+  refused(f, {"sample", f.bingham, "-n", "1000001", "--method", "mh", "--thinning", "10000"}, "sample",
+          {"-n x --thinning", "at most 10^10"});
   refused(f, {"egi", f.bingham, "-o", f.png, "-n", "1000000001"}, "egi", {"-n", "at most 1000000000"});
   refused(f, {"egi", f.bingham, "-o", f.png, "--bins", "8193,1"}, "egi", {"--bins", "at most 8192"});
   refused(f, {"egi", f.bingham, "-o", f.png, "--bins", "8192,8193"}, "egi", {"--bins", "at most 8192"});

@@ -25,6 +25,7 @@ inline constexpr std::uint64_t kMaxFuseParticles = 100000000;  ///< fuse --parti
 inline constexpr std::uint64_t kMaxFuseNmax = 10000;           ///< fuse --nmax, 10^4
 inline constexpr std::uint64_t kMaxFuseGrid = 10000000;        ///< fuse --grid, 10^7
 inline constexpr std::uint64_t kMaxSampleCount = 1000000000;   ///< sample -n, 10^9
+inline constexpr double kMaxSampleProposals = 1e10;           ///< sample --method mh: -n x --thinning
 inline constexpr std::uint64_t kMaxEgiSamples = 1000000000;    ///< egi -n, 10^9
 inline constexpr std::uint64_t kMaxSweepRuns = 100000;         ///< sweep: parametrizations of the grid
 inline constexpr std::uint64_t kMaxSweepPairs = 1000000;       ///< sweep: runs x sequences

@@ -47,6 +47,11 @@ void run_sample(const SampleArgs& args) {
   const SamplingOptions options = sampling_options(args);
   const std::uint64_t n = parse_count(args.n, "-n", kMaxSampleCount);
   const std::uint64_t seed = parse_count(args.seed, "--seed");
+  // The chains' work, which the memory does not bound: n x thinning proposals (plus the burn-ins).
+  if (options.method == SamplingMethod::metropolis_hastings &&
+      static_cast<double>(n) * options.thinning > kMaxSampleProposals)
+    throw std::invalid_argument("-n x --thinning: " + std::to_string(n) + " x " + std::to_string(options.thinning) +
+                                " proposals; at most 10^10");
   check_memory("sample", sample_memory(n));
   const Bingham b = read_bingham(args.file);
   const QuaternionArray<double> samples = sample(b, static_cast<std::size_t>(n), seed, options);
