@@ -6,15 +6,22 @@
 #include <doctest/doctest.h>
 
 #include <fcntl.h>
+#include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
+#include <cstddef>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 extern char** environ;
@@ -48,16 +55,50 @@ inline std::string slurp(const fs::path& p) {
   return s.str();
 }
 
+/// The first `max` bytes of file `p`; its whole size in `*size`.
+inline std::string slurp(const fs::path& p, std::size_t max, std::size_t* size) {
+  std::error_code ec;
+  const auto bytes = fs::file_size(p, ec);
+  *size = ec ? 0 : static_cast<std::size_t>(bytes);
+  if (*size <= max) return slurp(p);
+  std::ifstream in(p, std::ios::binary);
+  std::string text(max, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(max));
+  return text;
+}
+
 struct Run {
   int status = -1;  // exit status, or -1 if the process did not exit normally
+  int signal = 0;   // the signal that ended it (0: it exited)
+  bool timed_out = false;      // killed (SIGKILL) after RunOptions::timeout_seconds
+  bool killed_for_rss = false; // killed (SIGKILL) when its resident set passed RunOptions::kill_above_rss_kib
+  long peak_rss_kib = 0;       // wait4()'s ru_maxrss of the child, KiB
   std::string out, err;
+  std::size_t out_size = 0;  // bytes the run wrote to stdout (when captured: no stdout_path given)
+  std::size_t err_size = 0;  // bytes the run wrote to stderr
   std::string out_path;
 };
 
+/// Limits and environment of one run; the defaults run it as before (no time box, the test's environment).
+struct RunOptions {
+  double timeout_seconds = 0;          ///< > 0: SIGKILL the child after this long (Run::timed_out)
+  long kill_above_rss_kib = 0;         ///< > 0: SIGKILL the child once its RSS exceeds this (polled)
+  std::vector<std::string> env = {};   ///< "NAME=value" entries added to (or replacing) the environment
+  std::size_t capture_max = std::numeric_limits<std::size_t>::max();  ///< bytes kept in Run::out and ::err
+};
+
+/// The resident set of process `pid` in KiB from /proc/PID/statm (0 if it is gone).
+inline long resident_kib(pid_t pid) {
+  std::ifstream statm("/proc/" + std::to_string(pid) + "/statm");
+  long size = 0, resident = 0;
+  if (!(statm >> size >> resident)) return 0;
+  return resident * (sysconf(_SC_PAGESIZE) / 1024);
+}
+
 // Runs `bmm args...` with stdin from `stdin_path`, stdout into `stdout_path` (default: a file in
-// `dir`), stderr into a file in `dir`.
+// `dir`), stderr into a file in `dir`, within `options`' limits.
 inline Run run_bmm(const TempDir& dir, const std::vector<std::string>& args, std::string stdout_path = "",
-            const std::string& stdin_path = "/dev/null") {
+                   const std::string& stdin_path = "/dev/null", const RunOptions& options = {}) {
   REQUIRE_MESSAGE(std::string(BMM_CLI_PATH) != "", "the bmm tool was not built (BMM_BUILD_TOOLS=OFF)");
   static int counter = 0;
   ++counter;
@@ -76,17 +117,57 @@ inline Run run_bmm(const TempDir& dir, const std::vector<std::string>& args, std
   posix_spawn_file_actions_addopen(&actions, 0, stdin_path.c_str(), O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&actions, 1, stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_addopen(&actions, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  // The environment: the test's, with options.env's entries added or replacing those of the same name.
+  std::vector<std::string> env_storage;
+  for (char** e = environ; *e != nullptr; ++e) {
+    const std::string entry = *e;
+    const std::string name = entry.substr(0, entry.find('=') + 1);
+    const bool replaced = std::any_of(options.env.begin(), options.env.end(),
+                                      [&](const std::string& o) { return o.rfind(name, 0) == 0; });
+    if (!replaced) env_storage.push_back(entry);
+  }
+  env_storage.insert(env_storage.end(), options.env.begin(), options.env.end());
+  std::vector<char*> envp;
+  for (auto& e : env_storage) envp.push_back(e.data());
+  envp.push_back(nullptr);
+
   pid_t pid = 0;
-  const int spawned = posix_spawn(&pid, BMM_CLI_PATH, &actions, nullptr, argv.data(), environ);
+  const int spawned = posix_spawn(&pid, BMM_CLI_PATH, &actions, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&actions);
   REQUIRE_MESSAGE(spawned == 0, "posix_spawn " << BMM_CLI_PATH << " failed: " << spawned);
-  int wstatus = 0;
-  REQUIRE(waitpid(pid, &wstatus, 0) == pid);
 
   Run r;
+  int wstatus = 0;
+  struct rusage usage {};
+  if (options.timeout_seconds <= 0 && options.kill_above_rss_kib <= 0) {
+    REQUIRE(wait4(pid, &wstatus, 0, &usage) == pid);
+  } else {
+    // Poll: sleep 1 ms, doubling to 20 ms, between checks of the time box and the resident set.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(options.timeout_seconds);
+    auto pause = std::chrono::milliseconds(1);
+    for (;;) {
+      const pid_t done = wait4(pid, &wstatus, WNOHANG, &usage);
+      REQUIRE(done >= 0);
+      if (done == pid) break;
+      const bool late = options.timeout_seconds > 0 && std::chrono::steady_clock::now() > deadline;
+      const bool fat = options.kill_above_rss_kib > 0 && resident_kib(pid) > options.kill_above_rss_kib;
+      if (late || fat) {
+        r.timed_out = late;
+        r.killed_for_rss = fat && !late;
+        kill(pid, SIGKILL);
+        REQUIRE(wait4(pid, &wstatus, 0, &usage) == pid);
+        break;
+      }
+      std::this_thread::sleep_for(pause);
+      pause = std::min(pause * 2, std::chrono::milliseconds(20));
+    }
+  }
+
   r.status = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
-  if (capture_out) r.out = slurp(stdout_path);
-  r.err = slurp(err_path);
+  r.signal = WIFSIGNALED(wstatus) ? WTERMSIG(wstatus) : 0;
+  r.peak_rss_kib = usage.ru_maxrss;
+  if (capture_out) r.out = slurp(stdout_path, options.capture_max, &r.out_size);
+  r.err = slurp(err_path, options.capture_max, &r.err_size);
   r.out_path = stdout_path;
   return r;
 }
