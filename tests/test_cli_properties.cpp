@@ -149,7 +149,7 @@ class Gen {
     static const std::vector<std::string> pool = {
         "", "nan", "NaN", "-nan", "inf", "-inf", "Infinity", "abc", "1x", "0x10", "1e400", "-1e400", "1e-400", "1,2",
         " ", "+", "-", "--", "1e", ".", "1..2", "-0", "\x01", "\t7", "7 ", std::string(300, '9'),
-        "18446744073709551616", "-9223372036854775809", "1.5", "+-1", "0b1", "1_000", "１"};
+        "18446744073709551616", "-9223372036854775809", "1.5", "+-1", "0b1", "1_000", "１", "\xc3\xa9", "\xff"};
     return pick(pool);
   }
 
@@ -793,8 +793,10 @@ Case plot_case(Gen& g) {
     c.files.push_back({"truth.json", kTruthJson});
     inputs.push_back({1, true});
   }
-  flag(g, c, 0.5, "--width", g.count(1, 400, 8192));
-  flag(g, c, 0.5, "--height", g.count(1, 300, 8192));
+  flag(g, c, 0.5, "--width", g.count(156, 400, 8192));  // the plot needs 156 x 140
+  flag(g, c, 0.5, "--height", g.count(140, 300, 8192));
+  if (std::find(c.args.begin(), c.args.end(), "--width") == c.args.end()) c.args.insert(c.args.end(), {"--width", "300"});
+  if (std::find(c.args.begin(), c.args.end(), "--height") == c.args.end()) c.args.insert(c.args.end(), {"--height", "200"});
   flag(g, c, 0.2, "--title", g.chance(0.5) ? "errors" : g.junk());
   flag(g, c, 0.2, "--y-label", g.chance(0.5) ? "deg" : g.junk());
   if (g.chance(0.3)) c.args.push_back("--log-y");
