@@ -15,6 +15,8 @@
 #include <doctest/doctest.h>
 #include "cli_process.hpp"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -154,11 +156,12 @@ class Gen {
   }
 
   // A count flag: valid values in [lo, cheap] mostly (cheap to run), the bounds lo and max (0: no
-  // documented maximum), just beyond them, huge values, junk.
-  std::string count(std::uint64_t lo, std::uint64_t cheap, std::uint64_t max = 0) {
+  // documented maximum; `run_max` false: a run at max is valid but too long for this test, so only
+  // max + 1 is drawn), just beyond them, huge values, junk.
+  std::string count(std::uint64_t lo, std::uint64_t cheap, std::uint64_t max = 0, bool run_max = true) {
     const double r = valid_ ? uniform() * 0.6 : uniform();
     if (r < 0.55) return std::to_string(log_uniform_int(std::max<std::uint64_t>(lo, 1), cheap, lo));
-    if (r < 0.63) return std::to_string(pick(std::vector<std::uint64_t>{lo, cheap, max == 0 ? cheap : max}));
+    if (r < 0.63) return std::to_string(pick(std::vector<std::uint64_t>{lo, cheap, max == 0 || !run_max ? cheap : max}));
     if (r < 0.73) {
       std::vector<std::string> beyond = {lo == 0 ? "-1" : std::to_string(lo - 1)};
       if (max > 0 && max < std::numeric_limits<std::uint64_t>::max()) beyond.push_back(std::to_string(max + 1));
@@ -194,7 +197,10 @@ class Gen {
     if (!valid_ && chance(0.08)) count = n - 1;
     else if (!valid_ && chance(0.08)) count = n + 1;
     std::string s;
-    for (std::size_t i = 0; i < count; ++i) s += (i ? "," : "") + item();
+    for (std::size_t i = 0; i < count; ++i) {
+      if (i > 0) s += ',';
+      s += item();
+    }
     if (!valid_ && chance(0.04)) s += ",";
     return s;
   }
@@ -211,7 +217,8 @@ class Gen {
     std::string s;
     for (std::size_t i = 0; i < n; ++i) {
       const std::string item = !valid_ && chance(0.05) ? junk() : bmm::test::format17(w[i] / sum * scale);
-      s += (i ? "," : "") + item;
+      if (i > 0) s += ',';
+      s += item;
     }
     if (!valid_ && chance(0.08)) s += "," + bmm::test::format17(uniform());
     return s;
@@ -640,7 +647,10 @@ Case fit_case(Gen& g) {
     for (double& x : m) sum += x = g.uniform();
     std::sort(m, m + 4);
     std::string moments;
-    for (int i = 0; i < 4; ++i) moments += (i ? "," : "") + bmm::test::format17(m[i] / sum);
+    for (int i = 0; i < 4; ++i) {
+      if (i > 0) moments += ',';
+      moments += bmm::test::format17(m[i] / sum);
+    }
     c = {{"fit", "--moments", g.chance(0.8) ? moments : g.list(4, [&] { return g.real(0, 1); })}};
   }
   flag(g, c, 0.3, "--min-kappa", g.real(-1e12, 0));
@@ -766,7 +776,9 @@ Case sweep_case(Gen& g) {
 }
 
 Case egi_case(Gen& g) {
-  Case c{{"egi", "@in.json", "-o", "@out.png", "-n", g.chance(0.6) ? g.count(1, 3000, 1000000000) : "2000"},
+  std::string n = g.chance(0.6) ? g.count(1, 3000, 1000000000, false) : "2000";
+  if (n == "1000000000") n = "1000000001";  // the documented maximum is valid, but too long a run here
+  Case c{{"egi", "@in.json", "-o", "@out.png", "-n", n},
          {{"in.json", g.chance(0.5) ? kMixture : kBingham}},
          {"out.png"}};
   flag(g, c, 0.3, "--seed", g.seed());
@@ -808,6 +820,13 @@ Case plot_case(Gen& g) {
 }
 
 void run_property(const std::string& command, const std::function<Case(Gen&)>& make) {
+  // No run may write more than 1 GiB to a file (stdout or an output): SIGXFSZ, a failed case, rather
+  // than a full disk. The soft limit is inherited by the children (and bounds this process too, whose
+  // largest file is an input of just over BMM_MAX_INPUT_BYTES).
+  struct rlimit fsize {};
+  REQUIRE(getrlimit(RLIMIT_FSIZE, &fsize) == 0);
+  fsize.rlim_cur = std::min<rlim_t>(fsize.rlim_max, rlim_t{1} << 30);
+  REQUIRE(setrlimit(RLIMIT_FSIZE, &fsize) == 0);
   const std::uint64_t seed = env_count("BMM_PROPERTY_SEED", 17);
   const std::size_t cases = env_count("BMM_PROPERTY_CASES", 40);
   Totals totals;
