@@ -723,7 +723,10 @@ Case synth_case(Gen& g) {
   if (sequences) flag(g, c, 1, "--sequences", g.count(1, 3, 1000));
   // Many views only with few sequences: the files' total size stays small.
   const bool few = !sequences || std::strtoull(c.args.back().c_str(), nullptr, 10) <= 3;
-  flag(g, c, 0.5, "--views", few ? g.count(1, 40, 1000000) : g.count(1, 25));
+  // At its maximum (10^6 views) a rotation object writes ~80 MB; a view-classification object writes
+  // ~600 MB per sequence, too much for this test: only its maximum + 1 is drawn.
+  const bool classes = object == "bunny" || object == "mug";
+  flag(g, c, 0.5, "--views", few ? g.count(1, 40, 1000000, !classes) : g.count(1, 25));
   if (g.chance(0.3)) {
     c.args.insert(c.args.end(), {"--noise", g.chance(0.85) ? "heavy" : g.pick(std::vector<std::string>{"gaussian", "cauchy", ""})});
     flag(g, c, 0.4, "--outlier-fraction", g.real(0, 1));
