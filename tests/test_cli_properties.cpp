@@ -51,8 +51,9 @@ using bmm::test::TempDir;
 
 constexpr long kMiB = 1024;                      // KiB per MiB (ru_maxrss is in KiB)
 constexpr long kMemoryLimitKiB = 256 * kMiB;     // BMM_MEMORY_LIMIT of every run: 256 MiB
-constexpr long kRssSlackKiB = 48 * kMiB;         // the process itself beyond its estimate: code, libraries,
-                                                 // thread stacks, allocator slack, the test's own pages
+// Beyond its memory estimate a run may hold code, libraries, thread stacks and allocator slack; and
+// ru_maxrss of a child counts the spawning test process's peak too (kept below half the slack).
+constexpr long kRssSlackKiB = 48 * kMiB;
 constexpr std::uint64_t kMaxInputBytes = 16u << 20;  // BMM_MAX_INPUT_BYTES of every run: 16 MiB
 constexpr double kTimeoutSeconds = BMM_PROPERTY_SANITIZED ? 180 : 60;
 // A run this far above its limit is killed at once (it would only get worse); it fails the RSS check.
@@ -839,9 +840,14 @@ void run_property(const std::string& command, const std::function<Case(Gen&)>& m
     Gen g(seed ^ command_hash ^ (0x9e3779b97f4a7c15ull * (i + 1)));
     run_case(command, seed, i, make(g), totals);
   }
+  // A child's ru_maxrss counts this process's own peak resident set too (exec records the peak of the
+  // address space it replaces, which a fork or vfork child shares or copies): it must stay small.
+  struct rusage self {};
+  getrusage(RUSAGE_SELF, &self);
+  if (!BMM_PROPERTY_SANITIZED) CHECK_MESSAGE(self.ru_maxrss < kRssSlackKiB / 2, "the test's own peak RSS " << self.ru_maxrss << " KiB");
   MESSAGE(command << ": " << totals.runs << " runs, " << totals.successes << " succeeded, " << totals.failures
                   << " refused (exit 2); largest peak RSS " << totals.max_rss_kib / kMiB << " MiB ("
-                  << totals.max_rss_command << ")");
+                  << totals.max_rss_command << "); the test's own peak RSS " << self.ru_maxrss / kMiB << " MiB");
 }
 
 }  // namespace
