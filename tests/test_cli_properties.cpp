@@ -9,7 +9,8 @@
 //   - peak at most kMemoryLimit + kRssSlack resident (wait4's ru_maxrss), the memory limit every run is
 //     given (BMM_MEMORY_LIMIT; BMM_MAX_INPUT_BYTES bounds the inputs). Under a sanitizer the RSS bound
 //     is not checked (its shadow memory and quarantine are not the program's).
-// BMM_PROPERTY_CASES (default 40) sets the cases per subcommand, BMM_PROPERTY_SEED (default 17) the seed.
+// BMM_PROPERTY_CASES (default 40, 24 with BMM_TEST_QUICK) sets the cases per subcommand,
+// BMM_PROPERTY_SEED (default 17) the seed, BMM_PROPERTY_VERBOSE prints every run.
 // A failing case prints its seed, its index and a shell command that replays it, and its files are
 // kept in a directory the message names.
 #include <doctest/doctest.h>
@@ -832,7 +833,8 @@ void run_property(const std::string& command, const std::function<Case(Gen&)>& m
   fsize.rlim_cur = std::min<rlim_t>(fsize.rlim_max, rlim_t{1} << 30);
   REQUIRE(setrlimit(RLIMIT_FSIZE, &fsize) == 0);
   const std::uint64_t seed = env_count("BMM_PROPERTY_SEED", 17);
-  const std::size_t cases = env_count("BMM_PROPERTY_CASES", 40);
+  // BMM_TEST_QUICK (the sanitizer presets, where every run is several times slower): 24 cases.
+  const std::size_t cases = env_count("BMM_PROPERTY_CASES", std::getenv("BMM_TEST_QUICK") ? 24 : 40);
   Totals totals;
   std::uint64_t command_hash = 1469598103934665603ull;  // FNV-1a of the name: each command its own stream
   for (char ch : command) command_hash = (command_hash ^ static_cast<unsigned char>(ch)) * 1099511628211ull;
