@@ -55,7 +55,7 @@ struct Files {
 // A refused run: check_fails (exit 2, one printable line with the words, empty stdout) and no output.
 void refused(const Files& f, const std::vector<std::string>& args, const std::string& command,
              const std::vector<std::string>& words, const std::vector<std::string>& env = {}) {
-  const Run r = run_bmm(f.dir, args, "", "/dev/null", env);
+  const Run r = run_bmm(f.dir, args, "", "/dev/null", {.env = env});
   INFO(command_line(args), " with ", (env.empty() ? std::string("the default limit") : env[0]), "\nstderr: ", r.err);
   CHECK(r.status == 2);
   CHECK(r.out.empty());
@@ -69,7 +69,7 @@ void refused(const Files& f, const std::vector<std::string>& args, const std::st
 // Success: exit 0, empty stderr, something on stdout (left in a file, not read: it can be large).
 void succeeds(const Files& f, const std::vector<std::string>& args, const std::vector<std::string>& env = {}) {
   const std::string out = f.dir.file("success.out");
-  const Run r = run_bmm(f.dir, args, out, "/dev/null", env);
+  const Run r = run_bmm(f.dir, args, out, "/dev/null", {.env = env});
   INFO(command_line(args), "\nstderr: ", r.err);
   CHECK(r.status == 0);
   CHECK(r.err.empty());
@@ -104,14 +104,14 @@ TEST_CASE("the memory estimate is an upper bound of the measured peak RSS") {
       {"sweep", f.seq, kTruth, "--config", config, "--threads", "2"},
   };
   for (const auto& args : runs) {
-    const Run r = run_bmm(f.dir, args, "/dev/null", "/dev/null", {"BMM_PRINT_MEMORY_ESTIMATE=1"});
+    const Run r = run_bmm(f.dir, args, "/dev/null", "/dev/null", {.env = {"BMM_PRINT_MEMORY_ESTIMATE=1"}});
     INFO(command_line(args), "\nstderr: ", r.err);
     REQUIRE(r.status == 0);
     const std::string key = ": memory estimate: ";
     const auto at = r.err.find(key);
     REQUIRE(at != std::string::npos);
     const double estimate = std::stod(r.err.substr(at + key.size()));
-    const double peak = 1024.0 * static_cast<double>(r.peak_rss_kb);
+    const double peak = 1024.0 * static_cast<double>(r.peak_rss_kib);
     INFO("estimate ", estimate, " bytes, peak RSS ", peak, " bytes");
     CHECK(peak > 0);
     CHECK(peak <= estimate);
