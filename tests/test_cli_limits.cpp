@@ -129,8 +129,8 @@ TEST_CASE("every size flag above its documented maximum is refused up front, nam
   refused(f, {"fuse", f.seq, "--model", "gaussian", "--threads", "1025"}, "fuse", {"--threads", "at most 1024"});
   refused(f, {"sample", f.bingham, "-n", "1000000001"}, "sample", {"-n", "at most 1000000000"});
   refused(f, {"sample", f.bingham, "-n", "1000000000000000"}, "sample", {"-n"});
-  refused(f, {"sample", f.bingham, "-n", "10", "--method", "mh", "--burn-in", "1000001"}, "sample", {"burn_in"});
-  refused(f, {"sample", f.bingham, "-n", "10", "--method", "mh", "--thinning", "10001"}, "sample", {"thinning"});
+  refused(f, {"sample", f.bingham, "-n", "10", "--method", "mh", "--burn-in", "1000001"}, "sample", {"--burn-in", "at most 1000000"});
+  refused(f, {"sample", f.bingham, "-n", "10", "--method", "mh", "--thinning", "10001"}, "sample", {"--thinning", "at most 10000"});
   refused(f, {"sample", f.bingham, "-n", "1000001", "--method", "mh", "--thinning", "10000"}, "sample",
           {"-n x --thinning", "at most 10^10"});
   refused(f, {"egi", f.bingham, "-o", f.png, "-n", "1000000001"}, "egi", {"-n", "at most 1000000000"});

@@ -46,7 +46,7 @@ struct Data {
 
 }  // namespace
 
-TEST_CASE("fuse --kappa and --view-kappa: [-1e12, 0) holds for every filter and model") {
+TEST_CASE("fuse --kappa and --view-kappa: -1e12 <= k < 0 holds for every filter and model") {
   const Data d;
   // -1e12 used to fail one view later: the product's concentrations went past the normalizer's range.
   for (const char* kappa : {"-1e12", "-1e-12"}) {
@@ -146,8 +146,8 @@ TEST_CASE("fuse --alpha at its bounds: weights 0 and 1, sums off by at most 2%")
     check_fails(d.dir, {"fuse", d.valve, "--model", "gaussian", "--alpha", alpha}, "bmm fuse: error: ", {"--alpha"});
 }
 
-TEST_CASE("synth: --views 1..10^6 (cheap end), --sequences 1..1000, --outlier-fraction [0, 1), "
-          "--outlier-scale [1, 20], --seed 0..2^64-1") {
+TEST_CASE("synth: --views 1..10^6 (cheap end), --sequences 1..1000, --outlier-fraction 0 <= f < 1, "
+          "--outlier-scale 1..20, --seed 0..2^64-1") {
   TempDir dir;
   run_ok(dir, {"synth", "valve", "--views", "1", "--out-dir", dir.file("v1")});
   run_ok(dir, {"synth", "filter", "--views", "11", "--out-dir", dir.file("f11")});
@@ -185,7 +185,7 @@ TEST_CASE("synth: --views 1..10^6 (cheap end), --sequences 1..1000, --outlier-fr
   CHECK_FALSE(std::filesystem::exists(dir.path / "x"));
 }
 
-TEST_CASE("fit --min-kappa in [-1e12, 0); egi --point any finite non-zero vector, -n from 1") {
+TEST_CASE("fit --min-kappa in -1e12 <= k < 0; egi --point any finite non-zero vector, -n from 1") {
   TempDir dir;
   for (const char* k : {"-1e12", "-1e-12"})
     run_ok(dir, {"fit", "--moments", "0,0,0,1", "--min-kappa", k});
@@ -205,7 +205,7 @@ TEST_CASE("fit --min-kappa in [-1e12, 0); egi --point any finite non-zero vector
   CHECK_FALSE(std::filesystem::exists(dir.path / "x.png"));
 }
 
-TEST_CASE("normconst --kappa in [-1e12, 0]; sample at -1e12 and its --burn-in [0, 10^6], --thinning [1, 10^4]; "
+TEST_CASE("normconst --kappa in -1e12..0; sample at -1e12 and its --burn-in 0..10^6, --thinning 1..10^4; "
           "products at -1e12") {
   TempDir dir;
   for (const char* k : {"-1e12,-1e12,-1e12", "0,0,0", "-1e12,0,-1e-300"})

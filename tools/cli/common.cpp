@@ -3,23 +3,44 @@
 #include "bmm/io/bingham_json.hpp"
 #include "bmm/io/text.hpp"
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdlib>
 #include <cstdio>
 #include <iostream>
 #include <stdexcept>
+#include <utility>
 
 namespace bmm::cli {
 
 int report_error(const std::string& command, std::string message) {
   // CLI11 and the library may put newlines in their messages, and a control byte quoted from a binary
-  // file must not reach the terminal (readers escape what they quote; this is the net under them).
-  for (char& ch : message) {
-    if (ch == '\n' || ch == '\r' || ch == '\t') ch = ' ';
-    else if (static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f) ch = '?';
-  }
+  // file or a command-line argument must not reach the terminal (readers escape what they quote; this
+  // is the net under them): whitespace becomes a space, other control bytes '?', bytes >= 0x80 \xHH,
+  // so the line is printable ASCII whatever the input's encoding.
   constexpr std::size_t kMaxMessage = 1000;
-  if (message.size() > kMaxMessage) message = message.substr(0, kMaxMessage) + "...";
+  std::string line;
+  line.reserve(std::min(message.size(), kMaxMessage) + 8);
+  for (const char ch : message) {
+    if (line.size() >= kMaxMessage) {
+      line += "...";
+      break;
+    }
+    const auto byte = static_cast<unsigned char>(ch);
+    if (ch == '\n' || ch == '\r' || ch == '\t') {
+      line += ' ';
+    } else if (byte < 0x20 || byte == 0x7f) {
+      line += '?';
+    } else if (byte >= 0x80) {
+      constexpr char kHex[] = "0123456789ABCDEF";
+      line += "\\x";
+      line += kHex[byte >> 4];
+      line += kHex[byte & 0xf];
+    } else {
+      line += ch;
+    }
+  }
+  message = std::move(line);
   std::cerr << (command.empty() ? "bmm" : "bmm " + command) << ": error: " << message << std::endl;
   return kExitError;
 }
