@@ -58,7 +58,7 @@ bool unit_quaternions(const std::vector<Quaternion>& g) {
 
 TEST_CASE("shortest_arc and direction_to_camera (unchecked): NaN, Inf and zero return, no recursion") {
   const Eigen::Vector3d n(kNaN, kNaN, kNaN), i(kInf, 0, 0), z(0, 0, 0), e = Eigen::Vector3d::UnitZ();
-  // Each of these used to recurse without end when the dot product was NaN.
+  // Each of these must return for a NaN dot product (no recursion into the antiparallel branch).
   for (const auto& [from, to] : std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>{
            {n, e}, {e, n}, {n, n}, {i, e}, {e, i}, {-i, e}, {i, -i}, {Eigen::Vector3d(kNaN, 0, 1), -e}}) {
     const Quaternion q = shortest_arc(from, to);

@@ -735,7 +735,7 @@ Case synth_case(Gen& g) {
     flag(g, c, 0.4, "--outlier-scale", g.real(1, 20));
   }
   if (g.chance(0.05)) c.files.push_back({"out", "a file, not a directory"});  // --out-dir names a file
-  if (g.chance(0.05)) c.files.push_back({"out", "", 0, ' ', "", true});      // an existing directory
+  else if (g.chance(0.05)) c.files.push_back({"out", "", 0, ' ', "", true});  // an existing directory
   if (!c.files.empty()) c.outputs.clear();  // "out" exists before the run
   return c;
 }
@@ -846,7 +846,9 @@ void run_property(const std::string& command, const std::function<Case(Gen&)>& m
   // address space it replaces, which a fork or vfork child shares or copies): it must stay small.
   struct rusage self {};
   getrusage(RUSAGE_SELF, &self);
-  if (!BMM_PROPERTY_SANITIZED) CHECK_MESSAGE(self.ru_maxrss < kRssSlackKiB / 2, "the test's own peak RSS " << self.ru_maxrss << " KiB");
+  // (It grows slowly with the number of cases: within the slack, so that limit + slack stays a bound.)
+  if (!BMM_PROPERTY_SANITIZED)
+    CHECK_MESSAGE(self.ru_maxrss < kRssSlackKiB, "the test's own peak RSS " << self.ru_maxrss << " KiB");
   MESSAGE(command << ": " << totals.runs << " runs, " << totals.successes << " succeeded, " << totals.failures
                   << " refused (exit 2); largest peak RSS " << totals.max_rss_kib / kMiB << " MiB ("
                   << totals.max_rss_command << "); the test's own peak RSS " << self.ru_maxrss / kMiB << " MiB");

@@ -237,6 +237,12 @@ TEST_CASE("egi and plot: an image too small for its frame names --width/--height
   CHECK_FALSE(std::filesystem::exists(dir.path / "x.png"));
   const bmm::test::Run r = run_bmm(dir, {"egi", b, "-o", dir.file("e.png"), "-n", "1", "--bins", "1,1"});
   CHECK(r.status == 0);
+  // Checked up front: before the input is read (a missing file is not what is reported) or sampled.
+  check_fails(dir, {"egi", dir.file("missing.json"), "-o", dir.file("x.png"), "-n", "1000000000", "--width", "100"},
+              "bmm egi: error: ", {"--width/--height", "too small"});
+  check_fails(dir, {"plot-errors", dir.file("missing.csv"), "-o", dir.file("p.png"), "--height", "20"},
+              "bmm plot-errors: error: ", {"--width/--height", "too small"});
+  CHECK_FALSE(std::filesystem::exists(dir.path / "p.png"));
 }
 
 TEST_CASE("sweep: a config at the ends of its ranges runs; --threads 0..1024") {

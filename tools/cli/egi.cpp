@@ -66,6 +66,7 @@ void run_egi(const EgiArgs& args) {
   HeatMapOptions picture;
   picture.width = side_flag(args.width, "--width");
   picture.height = side_flag(args.height, "--height");
+  check_heat_map_size(picture);
   check_memory("egi", egi_memory({options.samples, options.grid.size(), static_cast<std::uint64_t>(picture.width),
                                    static_cast<std::uint64_t>(picture.height)}));
   std::size_t reduce_to = 0;

@@ -119,6 +119,7 @@ void run_plot(const PlotArgs& args) {
     throw std::invalid_argument(std::string(options.width < 1 ? "--width" : "--height") + ": 0 pixels (expected 1 to " +
                                 std::to_string(kMaxImageSide) + ")");
   check_memory("plot-errors", plot_memory({static_cast<std::uint64_t>(options.width), static_cast<std::uint64_t>(options.height)}));
+  check_line_plot_size(options);
   options.log_y = args.log_y;
   options.legend = !args.no_legend;
   options.legend_below = args.legend_below;

@@ -141,15 +141,39 @@ std::string tick_label(double v) {
   return buffer;
 }
 
+namespace {
+// The heat map's frame: margins for ticks, title and colour bar around a map of at least 16 x 16.
+constexpr int kHeatCell = 8 * kText;
+constexpr int kHeatLeft = 5 * 6 * kText, kHeatTop = 2 * kHeatCell + 4, kHeatBottom = 2 * kHeatCell + 4,
+              kHeatRight = 56 + 7 * 6 * kText, kHeatMinMap = 16;
+// The line plot's frame: margins for ticks, labels and title around a plot area of at least 32 x 32.
+constexpr int kPlotCell = 8 * kText;
+constexpr int kPlotLeft = 7 * 6 * kText + kPlotCell, kPlotTop = 3 * kPlotCell + 4, kPlotBottom = 3 * kPlotCell + 8,
+              kPlotRight = 24, kPlotMinArea = 32;
+
+void check_frame(int width, int height, int min_width, int min_height, std::string_view what) {
+  if (width < min_width || height < min_height)
+    throw std::invalid_argument("--width/--height: image " + std::to_string(width) + " x " + std::to_string(height) +
+                                " is too small for the " + std::string(what) + " (expected at least " +
+                                std::to_string(min_width) + " x " + std::to_string(min_height) + ")");
+}
+}  // namespace
+
+void check_heat_map_size(const HeatMapOptions& o) {
+  check_frame(o.width, o.height, kHeatLeft + kHeatRight + kHeatMinMap, kHeatTop + kHeatBottom + kHeatMinMap,
+              "heat map");
+}
+
+void check_line_plot_size(const LinePlotOptions& o) {
+  check_frame(o.width, o.height, kPlotLeft + kPlotRight + kPlotMinArea, kPlotTop + kPlotBottom + kPlotMinArea, "plot");
+}
+
 Image draw_heat_map(const EgiHistogram& h, const HeatMapOptions& o) {
+  check_heat_map_size(o);
   Image image(o.width, o.height, kWhite);
-  const int cell = 8 * kText;
-  const int left = 5 * 6 * kText, top = 2 * cell + 4, bottom = 2 * cell + 4, right = 56 + 7 * 6 * kText;
-  const int mw = o.width - left - right, mh = o.height - top - bottom;
-  if (mw < 16 || mh < 16)
-    throw std::invalid_argument("--width/--height: image " + std::to_string(o.width) + " x " + std::to_string(o.height) +
-                                " is too small for the heat map (expected at least " + std::to_string(left + right + 16) +
-                                " x " + std::to_string(top + bottom + 16) + ")");
+  const int cell = kHeatCell;
+  const int left = kHeatLeft, top = kHeatTop;
+  const int mw = o.width - left - kHeatRight, mh = o.height - top - kHeatBottom;
   const double peak = *std::max_element(h.density.begin(), h.density.end());
   const std::size_t cols = h.grid.longitude_bins, rows = h.grid.latitude_bins;
   for (int y = 0; y < mh; ++y) {
@@ -208,16 +232,13 @@ Image draw_line_plot(const std::vector<Series>& series, const LinePlotOptions& o
     }
   if (!(x_hi >= x_lo)) throw std::invalid_argument("plot: no points to draw");
   if (x_hi == x_lo) { x_lo -= 1; x_hi += 1; }
-  const int cell = 8 * kText;
+  check_line_plot_size(o);
+  const int cell = kPlotCell;
   const int legend_rows_h = static_cast<int>(series.size()) * (cell + 4) + 8;
   const bool below = o.legend && o.legend_below;
   Image image(o.width, o.height + (below ? legend_rows_h + 8 : 0), kWhite);
-  const int left = 7 * 6 * kText + cell, top = 3 * cell + 4, bottom = 3 * cell + 8, right = 24;
+  const int left = kPlotLeft, top = kPlotTop, bottom = kPlotBottom, right = kPlotRight;
   const int pw = o.width - left - right, ph = o.height - top - bottom;
-  if (pw < 32 || ph < 32)
-    throw std::invalid_argument("--width/--height: image " + std::to_string(o.width) + " x " + std::to_string(o.height) +
-                                " is too small for the plot (expected at least " + std::to_string(left + right + 32) +
-                                " x " + std::to_string(top + bottom + 32) + ")");
   // y axis: linear 0..nice max, or log10 over whole decades.
   double y_lo = 0, y_top = y_hi > 0 ? y_hi : 1;
   std::vector<double> y_ticks;

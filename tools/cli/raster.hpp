@@ -42,6 +42,9 @@ struct HeatMapOptions {
 /// its maximum onto viridis, with latitude / longitude ticks, a title and a colour bar labelled in
 /// 1/sr. Bins map to pixels by nearest neighbour.
 Image draw_heat_map(const EgiHistogram& h, const HeatMapOptions& options);
+/// Throws std::invalid_argument naming --width/--height if the image is too small for the heat map's
+/// frame (draw_heat_map checks it too; callers check it before the work that feeds the picture).
+void check_heat_map_size(const HeatMapOptions& options);
 
 struct Series {
   std::string label;
@@ -67,5 +70,7 @@ struct LinePlotOptions {
 /// largest), ticks, a title and a legend (top right). On a log axis values <= 0 are clipped to the
 /// bottom. Throws std::invalid_argument if there is no point at all.
 Image draw_line_plot(const std::vector<Series>& series, const LinePlotOptions& options);
+/// As check_heat_map_size, for the line plot (the legend below adds to the height, not to the minimum).
+void check_line_plot_size(const LinePlotOptions& options);
 
 }  // namespace bmm::cli
