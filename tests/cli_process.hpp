@@ -28,6 +28,20 @@ extern char** environ;
 
 namespace bmm::test {
 
+/// True in a sanitizer build (ASan, TSan), whose shadow memory and quarantine inflate every
+/// process's resident set: peak-RSS bounds are not checked there.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+inline constexpr bool kSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+inline constexpr bool kSanitized = true;
+#else
+inline constexpr bool kSanitized = false;
+#endif
+#else
+inline constexpr bool kSanitized = false;
+#endif
+
 namespace fs = std::filesystem;
 
 struct TempDir {

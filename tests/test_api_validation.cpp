@@ -112,7 +112,7 @@ TEST_CASE("measurement models and left_noise_likelihood refuse NaN, Inf, zero an
   }
 }
 
-TEST_CASE("rotation_group: NaN, Inf, zero axes refused; huge and tiny finite axes normalized safely") {
+TEST_CASE("rotation_group: NaN, Inf, zero axes refused, huge and tiny finite axes normalized safely") {
   for (const auto& [name, v] : bad_directions()) {
     CAPTURE(name);
     CHECK_THROWS_AS(rotation_group(v, 4), std::invalid_argument);
@@ -178,7 +178,7 @@ TEST_CASE("egi: the base point is validated (NaN, Inf, zero) and huge or tiny po
   CHECK(grid.bin_of(Eigen::Vector3d(0, 0, 0)) < grid.size());
 }
 
-TEST_CASE("refine_mode validates its start; densities (unchecked) return NaN for NaN") {
+TEST_CASE("refine_mode validates its start, densities (unchecked) return NaN for NaN") {
   const BinghamMixture m(gaussian_noise(-50));
   for (const Quaternion& s : {Quaternion(kNaN, 0, 0, 0), Quaternion(0, kInf, 0, 0), Quaternion(0, 0, 0, 0)})
     CHECK_THROWS_AS(refine_mode(m, s), std::invalid_argument);

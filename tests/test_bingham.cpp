@@ -52,7 +52,7 @@ TEST_CASE("construction validates and sorts") {
   CHECK(relative_error(u.log_normalizer(), std::log(2 * std::numbers::pi * std::numbers::pi)) < 1e-14);
 }
 
-TEST_CASE("density integrates to one; scatter and mode match direct integrals") {
+TEST_CASE("density integrates to one, scatter and mode match direct integrals") {
   std::mt19937_64 rng(11);
   const Eigen::Vector3d cases[] = {{-12, -4, -1}, {-6, -6, 0}, {-2, -1, -0.5}};
   for (const auto& k : cases) {

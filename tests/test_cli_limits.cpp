@@ -114,7 +114,7 @@ TEST_CASE("the memory estimate is an upper bound of the measured peak RSS") {
     const double peak = 1024.0 * static_cast<double>(r.peak_rss_kib);
     INFO("estimate ", estimate, " bytes, peak RSS ", peak, " bytes");
     CHECK(peak > 0);
-    CHECK(peak <= estimate);
+    if (!bmm::test::kSanitized) CHECK(peak <= estimate);  // (sanitizers' shadow memory is not the program's)
   }
 }
 

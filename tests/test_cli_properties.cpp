@@ -32,16 +32,7 @@
 #include <utility>
 #include <vector>
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define BMM_PROPERTY_SANITIZED 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-#define BMM_PROPERTY_SANITIZED 1
-#endif
-#endif
-#ifndef BMM_PROPERTY_SANITIZED
-#define BMM_PROPERTY_SANITIZED 0
-#endif
+using bmm::test::kSanitized;
 
 namespace {
 
@@ -56,9 +47,9 @@ constexpr long kMemoryLimitKiB = 256 * kMiB;     // BMM_MEMORY_LIMIT of every ru
 // ru_maxrss of a child counts the spawning test process's peak too (kept below half the slack).
 constexpr long kRssSlackKiB = 48 * kMiB;
 constexpr std::uint64_t kMaxInputBytes = 16u << 20;  // BMM_MAX_INPUT_BYTES of every run: 16 MiB
-constexpr double kTimeoutSeconds = BMM_PROPERTY_SANITIZED ? 180 : 60;
+constexpr double kTimeoutSeconds = kSanitized ? 180 : 60;
 // A run this far above its limit is killed at once (it would only get worse); it fails the RSS check.
-constexpr long kKillAboveKiB = BMM_PROPERTY_SANITIZED ? 4096 * kMiB : 1024 * kMiB;
+constexpr long kKillAboveKiB = kSanitized ? 4096 * kMiB : 1024 * kMiB;
 
 const std::vector<std::string> kRunEnv = {"BMM_MEMORY_LIMIT=" + std::to_string(kMemoryLimitKiB * 1024),
                                           "BMM_MAX_INPUT_BYTES=" + std::to_string(kMaxInputBytes)};
@@ -536,7 +527,7 @@ void run_case(const std::string& command, std::uint64_t seed, std::size_t index,
   if (r.timed_out) problems.push_back("did not finish within " + std::to_string(kTimeoutSeconds) + " s (killed)");
   if (r.killed_for_rss) problems.push_back("killed: resident set above " + std::to_string(kKillAboveKiB / kMiB) + " MiB");
   if (r.signal != 0 && !r.timed_out && !r.killed_for_rss) problems.push_back("ended by signal " + std::to_string(r.signal));
-  if (!BMM_PROPERTY_SANITIZED && r.peak_rss_kib > kMemoryLimitKiB + kRssSlackKiB)
+  if (!kSanitized && r.peak_rss_kib > kMemoryLimitKiB + kRssSlackKiB)
     problems.push_back("peak RSS " + std::to_string(r.peak_rss_kib / kMiB) + " MiB > limit 256 MiB + slack " +
                        std::to_string(kRssSlackKiB / kMiB) + " MiB");
   const bool one_line = !r.err.empty() && r.err.size() == r.err_size && r.err.find('\n') == r.err.size() - 1;
@@ -847,7 +838,7 @@ void run_property(const std::string& command, const std::function<Case(Gen&)>& m
   struct rusage self {};
   getrusage(RUSAGE_SELF, &self);
   // (It grows slowly with the number of cases: within the slack, so that limit + slack stays a bound.)
-  if (!BMM_PROPERTY_SANITIZED)
+  if (!kSanitized)
     CHECK_MESSAGE(self.ru_maxrss < kRssSlackKiB, "the test's own peak RSS " << self.ru_maxrss << " KiB");
   MESSAGE(command << ": " << totals.runs << " runs, " << totals.successes << " succeeded, " << totals.failures
                   << " refused (exit 2); largest peak RSS " << totals.max_rss_kib / kMiB << " MiB ("
@@ -864,7 +855,7 @@ TEST_CASE("property: the child's peak RSS is measured (a run of bmm --version is
   const Run r = bmm::test::run_bmm(dir, {"--version"}, "", "/dev/null", options);
   CHECK(r.status == 0);
   CHECK(r.peak_rss_kib > 0);
-  if (!BMM_PROPERTY_SANITIZED) CHECK(r.peak_rss_kib < kRssSlackKiB);
+  if (!kSanitized) CHECK(r.peak_rss_kib < kRssSlackKiB);
   MESSAGE("bmm --version: peak RSS " << r.peak_rss_kib << " KiB");
 }
 
@@ -874,7 +865,7 @@ TEST_CASE("property: fit") { run_property("fit", fit_case); }
 TEST_CASE("property: product") { run_property("product", [](Gen& g) { return distribution_case(g, "product"); }); }
 TEST_CASE("property: kl") { run_property("kl", [](Gen& g) { return distribution_case(g, "kl"); }); }
 TEST_CASE("property: entropy") { run_property("entropy", [](Gen& g) { return distribution_case(g, "entropy"); }); }
-TEST_CASE("property: fuse (smc, mr, raw, average, histogram; gaussian, symmetric, views)") {
+TEST_CASE("property: fuse (smc, mr, raw, average, histogram, gaussian, symmetric, views)") {
   run_property("fuse", fuse_case);
 }
 TEST_CASE("property: synth") { run_property("synth", synth_case); }

@@ -73,7 +73,7 @@ TEST_CASE("fuse --kappa and --view-kappa: -1e12 <= k < 0 holds for every filter 
   }
 }
 
-TEST_CASE("fuse --symmetry-axis: any finite non-zero axis, however large or small; zero and NaN refused") {
+TEST_CASE("fuse --symmetry-axis: any finite non-zero axis, however large or small, zero and NaN refused") {
   const Data d;
   const std::string reference =
       run_ok(d.dir, {"fuse", d.filter, "--model", "symmetric", "--filter", "mr", "--symmetry-axis", "0,0,1"});
@@ -185,7 +185,7 @@ TEST_CASE("synth: --views 1..10^6 (cheap end), --sequences 1..1000, --outlier-fr
   CHECK_FALSE(std::filesystem::exists(dir.path / "x"));
 }
 
-TEST_CASE("fit --min-kappa in -1e12 <= k < 0; egi --point any finite non-zero vector, -n from 1") {
+TEST_CASE("fit --min-kappa in -1e12 <= k < 0, egi --point any finite non-zero vector, -n from 1") {
   TempDir dir;
   for (const char* k : {"-1e12", "-1e-12"})
     run_ok(dir, {"fit", "--moments", "0,0,0,1", "--min-kappa", k});
@@ -205,7 +205,7 @@ TEST_CASE("fit --min-kappa in -1e12 <= k < 0; egi --point any finite non-zero ve
   CHECK_FALSE(std::filesystem::exists(dir.path / "x.png"));
 }
 
-TEST_CASE("normconst --kappa in -1e12..0; sample at -1e12 and its --burn-in 0..10^6, --thinning 1..10^4; "
+TEST_CASE("normconst --kappa in -1e12..0, sample at -1e12 and its --burn-in 0..10^6, --thinning 1..10^4, "
           "products at -1e12") {
   TempDir dir;
   for (const char* k : {"-1e12,-1e12,-1e12", "0,0,0", "-1e12,0,-1e-300"})
@@ -245,7 +245,7 @@ TEST_CASE("egi and plot: an image too small for its frame names --width/--height
   CHECK_FALSE(std::filesystem::exists(dir.path / "p.png"));
 }
 
-TEST_CASE("sweep: a config at the ends of its ranges runs; --threads 0..1024") {
+TEST_CASE("sweep: a config at the ends of its ranges runs, --threads 0..1024") {
   TempDir dir;
   bmm_ok(dir, {"synth", "valve", "--views", "4", "--out-dir", dir.file("valve")});
   // Every BMM filter and baseline at kappa -1e12 and -1e-12, p_S with one fold about a huge axis.

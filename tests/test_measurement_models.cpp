@@ -220,7 +220,7 @@ TEST_CASE("p_S: the likelihood of z = w o q o s, summed over the group") {
   }
 }
 
-TEST_CASE("p_S with equal symmetric weights is invariant under q -> q o s, s in the group; unequal is not") {
+TEST_CASE("p_S with equal symmetric weights is invariant under q -> q o s, s in the group, unequal is not") {
   std::mt19937_64 rng(13);
   for (const int folds : {2, 3, 4, 6}) {
     const auto group = rotation_group(random_direction(rng), folds);
@@ -485,7 +485,7 @@ TEST_CASE("options are normalized once at construction") {
   CHECK(std::abs(view.options().directions[0].norm() - 1) < 1e-15);
 }
 
-TEST_CASE("in-place measurement mixtures equal the returned ones; invalid input leaves `out` untouched") {
+TEST_CASE("in-place measurement mixtures equal the returned ones, invalid input leaves `out` untouched") {
   const Quaternion z = Quaternion(0.3, -0.4, 0.5, 0.7).normalized();
   const Eigen::Vector4d x = Eigen::Vector4d(0.1, 0.9, -0.3, 0.2).normalized();
   BinghamMixture out;

@@ -451,7 +451,7 @@ TEST_CASE("EM drops components whose weight vanishes") {
   CHECK(angular_distance_deg(m2.component(0).mode_quaternion(), kA.mode_quaternion()) < 0.2);
 }
 
-TEST_CASE("max_components caps the consensus; the rest is uniform") {
+TEST_CASE("max_components caps the consensus, the rest is uniform") {
   const Drawn d = draw_mixture({0.5, 0.3, 0.2}, {kA, kB, kC}, 0.0, 20000, 700);
   SampleConsensusOptions o;
   o.max_components = 2;

@@ -147,7 +147,7 @@ TEST_CASE("derivatives against central finite differences, -0.2 .. -1e5") {
   }
 }
 
-TEST_CASE("order of the concentrations does not matter; moments are permuted with them") {
+TEST_CASE("order of the concentrations does not matter, moments are permuted with them") {
   const NormalizerDerivatives a = log_normalizer_derivatives({-50, -3, -700}, true);
   const NormalizerDerivatives b = log_normalizer_derivatives({-700, -50, -3}, true);
   CHECK(relative_error(a.log_F, b.log_F) <= 1e-14);

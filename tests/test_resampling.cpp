@@ -184,7 +184,7 @@ TEST_CASE("zero weights and weights below the double range are never chosen") {
   }
 }
 
-TEST_CASE("one positive weight takes every output; one particle gives M' copies") {
+TEST_CASE("one positive weight takes every output, one particle gives M' copies") {
   std::vector<double> log_w(300, -kInf);
   log_w[123] = 5.0;
   const double one[] = {-3.0};
@@ -224,7 +224,7 @@ TEST_CASE("effective sample size, total weight, and invariance to an exact offse
   }
 }
 
-TEST_CASE("the same seed gives the same ancestors on 1 and 2 threads; a reused Resampler forgets") {
+TEST_CASE("the same seed gives the same ancestors on 1 and 2 threads, a reused Resampler forgets") {
   std::mt19937_64 rng(99);
   const std::size_t n = 100000;
   const std::vector<double> log_w = random_log_weights(n, rng, 0.05);

@@ -621,7 +621,7 @@ TEST_CASE("exact sampler at K = 0 equals the pcg32 reference of the documented s
   }
 }
 
-TEST_CASE("n = 0 and n = 1 work for both samplers; block numbers beyond 2^60 are rejected") {
+TEST_CASE("n = 0 and n = 1 work for both samplers, block numbers beyond 2^60 are rejected") {
   const Bingham b = make_bingham(-900, -480, -27);
   for (SamplingMethod method : {SamplingMethod::exact, SamplingMethod::metropolis_hastings}) {
     SamplingOptions o;

@@ -133,7 +133,7 @@ TEST_CASE("rotation sequences round-trip bit for bit, through strings and files"
   CHECK(stream.str() == text);
 }
 
-TEST_CASE("view-classification sequences round-trip bit for bit; D comes from the header") {
+TEST_CASE("view-classification sequences round-trip bit for bit, D comes from the header") {
   std::mt19937_64 rng(43);
   for (const std::size_t D : {1u, 3u, 28u}) {
     const ViewSequence seq = random_view_sequence(rng, 20, D);
@@ -159,7 +159,7 @@ TEST_CASE("view-classification sequences round-trip bit for bit; D comes from th
   }
 }
 
-TEST_CASE("directions are read normalized; written unit vectors read back bit for bit") {
+TEST_CASE("directions are read normalized, written unit vectors read back bit for bit") {
   std::mt19937_64 rng(47);
   std::normal_distribution<double> n;
   std::vector<Eigen::Vector3d> dirs;

@@ -96,7 +96,7 @@ double maxwell_cdf_by_quadrature(double x) {
 
 }  // namespace
 
-TEST_CASE("maxwell_quantile inverts the chi_3 CDF; tangent_noise_sigma scales it") {
+TEST_CASE("maxwell_quantile inverts the chi_3 CDF, tangent_noise_sigma scales it") {
   for (double p : {0.05, 0.5, 0.68, 0.95, 0.999}) {
     const double x = maxwell_quantile(p);
     CHECK(maxwell_cdf_by_quadrature(x) == doctest::Approx(p).epsilon(1e-12));
@@ -224,7 +224,7 @@ TEST_CASE("III-A heavy noise: 68% below 4.4 / 4.4 / 6.9 degrees, with the scale 
   }
 }
 
-TEST_CASE("III-A heavy noise: the gaussian draws rescaled per view; heavy_noise_sigma inverts the mixture CDF") {
+TEST_CASE("III-A heavy noise: the gaussian draws rescaled per view, heavy_noise_sigma inverts the mixture CDF") {
   // One seed: same truth, flips and noise axes; view t's noise angle is the gaussian one times
   // c_t sigma_heavy / sigma_gaussian (all angles far below 180 deg, so no wrap-round).
   RotationExperimentOptions gaussian = paper_rotation_options(RotationObject::filter);
@@ -469,7 +469,7 @@ TEST_CASE("III-B sequences: non-training views, cameras looking at the object fr
   }
 }
 
-TEST_CASE("III-B classifier calibration: E[p] = t(d); argmax statistics match an independent Dirichlet") {
+TEST_CASE("III-B classifier calibration: E[p] = t(d), argmax statistics match an independent Dirichlet") {
   // 400 sequences x 50 views = 20,000 views per object.
   for (const ViewObject object : {ViewObject::bunny, ViewObject::mug}) {
     CAPTURE(object_name(object));
@@ -675,7 +675,7 @@ TEST_CASE("mixture JSON: write, read, write is exact, weights bit for bit") {
   CHECK(io::format_mixture_json(io::parse_mixture_json(text)) == text);
 }
 
-TEST_CASE("mixture JSON: the documented layout; files") {
+TEST_CASE("mixture JSON: the documented layout, files") {
   const std::string text = R"({"components": [
     {"weight": 0.25, "kappa": [-10, -5, -1], "V": [[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [1, 0, 0, 0]], "note": "x"},
     {"weight": 0.75, "kappa": [0, 0, 0], "V": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}], "extra": 1})";
