@@ -1,4 +1,4 @@
-// What the bmm tool does with inputs that are not ordinary files (issue 17): for every subcommand and
+// What the bmm tool does with inputs that are not ordinary files: for every subcommand and
 // every input it reads, a directory, a device (/dev/zero) and a file over the size limit
 // (BMM_MAX_INPUT_BYTES) give the one-line error, exit 2 and nothing on stdout; a FIFO without a writer
 // ends after the documented wait (10 s), one with a writer is read; standard input stops at the limit;

@@ -1,4 +1,4 @@
-// Property tests of every bmm subcommand (issue 17, deliverable 6): seeded random flag values drawn over
+// Property tests of every bmm subcommand: seeded random flag values drawn over
 // and just beyond each documented range (and huge, negative, NaN, empty and non-numeric ones), and
 // random mutations of valid input files (truncation, byte flips, deep nesting, huge numbers, a UTF-8
 // BOM, CRLF line ends, duplicated or missing columns, very long lines, special paths). Every run must

@@ -1,4 +1,4 @@
-// The documented range of each CLI value holds end to end (issue 17): a run at each bound of each
+// The documented range of each CLI value holds end to end: a run at each bound of each
 // range completes (exit 0, finite output), and a value just beyond the bound is refused up front
 // (exit 2, one line naming the flag, nothing on stdout). Runs are small (few views, particles, grid
 // rotations). Ranges: docs/cli.md, the --help texts.
