@@ -62,9 +62,33 @@ void check_loop(bmm::OrientationFilter& filter, const bmm::ViewClassificationMod
   }
 }
 
+/// After the loop: reset() and reset(prior) with a prior of at most prior_capacity() components
+/// allocate nothing, and the loop after them allocates nothing either (from its first step on).
+void check_reset(bmm::OrientationFilter& filter, const bmm::ViewClassificationModel& model,
+                 const std::vector<ViewMeasurement>& z) {
+  bmm::BinghamMixture prior = filter.posterior();  // a prior the filter's storage holds
+  REQUIRE(prior.size() <= filter.prior_capacity());
+  bmm::BinghamMixture likelihood;
+  model.measurement_mixture(z[0].camera, z[0].probabilities, likelihood);  // its storage, for the loop below
+  long count = 0;
+  {
+    AllocationCounter counter;
+    filter.reset();
+    filter.reset(prior);
+    for (const ViewMeasurement& m : z) {
+      model.measurement_mixture(m.camera, m.probabilities, likelihood);
+      filter.step(likelihood);
+    }
+    filter.reset();
+    count = counter.count();
+  }
+  CHECK(count == 0);
+  CHECK(filter.steps() == 0);
+}
+
 }  // namespace
 
-TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step) allocates nothing after its first step") {
+TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step) allocates nothing after its first step, nor after reset") {
   const std::vector<Eigen::Vector3d> directions = bmm::training_view_directions();  // the paper's 28
   bmm::ViewModelOptions vo;
   vo.directions = directions;
@@ -81,6 +105,7 @@ TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step) alloca
       bmm::SmcFilter filter(o);
       check_loop(filter, model, z);
       CHECK(std::isfinite(filter.posterior().log_density(bmm::Quaternion(1, 0, 0, 0))));
+      check_reset(filter, model, z);
     }
     SUBCASE("M+R") {
       bmm::MultiplyReduceOptions o;
@@ -89,6 +114,7 @@ TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step) alloca
       bmm::MultiplyReduceFilter filter(o);
       check_loop(filter, model, z);
       CHECK(filter.posterior().size() <= 10);
+      check_reset(filter, model, z);
     }
   }
 }

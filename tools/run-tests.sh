@@ -28,6 +28,7 @@ cmake --install build/release --prefix "$prefix"
 cmake -S tests/consumer -B build/consumer -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$prefix"
 cmake --build build/consumer
 ./build/consumer/consumer
+./build/consumer/custom_stages
 stage_done "install and consumer"
 
 if [ "$sanitizers" = 1 ]; then

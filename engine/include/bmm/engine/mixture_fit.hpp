@@ -139,9 +139,13 @@ class MixtureFitter {
   /// samples then reuse it.
   virtual void reserve(std::size_t max_samples, bool weighted = false) = 0;
 
+  /// The most components (a uniform one included) fit() can return: the SMC filter reserves its
+  /// posterior's storage with it, which is what keeps its steps allocation-free.
+  virtual std::size_t max_components() const = 0;
+
   /// What the last fit() did (all zero before the first).
   virtual const MixtureFitSummary& summary() const = 0;
-  /// "sample_consensus" or "em".
+  /// A short static name: "sample_consensus" or "em" for the built-in fitters.
   virtual const char* name() const = 0;
 };
 
@@ -275,6 +279,7 @@ class SampleConsensusFitter final : public MixtureFitter {
   void fit(QuaternionSpan<double> samples, std::span<const double> weights, std::uint64_t seed,
            BinghamMixture& out) override;
   void reserve(std::size_t max_samples, bool weighted = false) override;
+  std::size_t max_components() const override;
   const MixtureFitSummary& summary() const override { return summary_; }
   const char* name() const override { return "sample_consensus"; }
   const SampleConsensusOptions& options() const { return options_; }
@@ -352,6 +357,7 @@ class EmFitter final : public MixtureFitter {
   /// it, K = 0, is taken as EM's uniform component). Deterministic: EM draws no random numbers.
   BinghamMixture fit_from(const BinghamMixture& start, QuaternionSpan<double> samples,
                           std::span<const double> weights);
+  std::size_t max_components() const override;
   const MixtureFitSummary& summary() const override { return summary_; }
   const char* name() const override { return "em"; }
   const EmOptions& options() const { return options_; }
@@ -379,11 +385,18 @@ struct MixtureFitOptions {
   bool IsValid() const { return validate().empty(); }
 };
 
-/// The fitter `options.method` names, with its options (validated: std::invalid_argument).
 /// The most components (the uniform one included) a fitter with these options can return, for
-/// reserving the output mixture's storage.
+/// reserving the output mixture's storage: make_mixture_fitter(options)->max_components().
 std::size_t max_fitted_components(const MixtureFitOptions& options);
 
+/// The fitter `options.method` names, with its options (validated: std::invalid_argument).
 std::unique_ptr<MixtureFitter> make_mixture_fitter(const MixtureFitOptions& options = {});
+
+inline std::size_t SampleConsensusFitter::max_components() const {
+  return max_fitted_components({.method = MixtureFitMethod::sample_consensus, .consensus = options_});
+}
+inline std::size_t EmFitter::max_components() const {
+  return max_fitted_components({.method = MixtureFitMethod::em, .em = options_});
+}
 
 }  // namespace bmm

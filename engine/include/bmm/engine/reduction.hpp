@@ -126,8 +126,11 @@ struct ReductionSummary {
   double final_cost = 0;
 };
 
-/// The interface every reducer implements; the M+R filter holds one by pointer, so reducers swap
-/// without touching anything else.
+/// The interface every reducer implements: the M+R filter's reduction stage (a user's reducer is
+/// injected through MultiplyReduceStages). An implementation overrides reduce_components() (the
+/// validation, the summary's counts and the assignment's storage are done here), name(), and
+/// reserve() if it has work space. The filter calls it from inside its oneTBB arena, one call at a
+/// time. A reducer that throws must leave its input untouched (the filter then keeps its state).
 class MixtureReducer {
  public:
   /// assignment()[l] for an input component that was removed rather than merged.
@@ -143,7 +146,9 @@ class MixtureReducer {
   /// The same, returning a new mixture (allocates it).
   BinghamMixture reduce(const BinghamMixture& mixture, std::size_t n_max);
   /// Work space for mixtures of up to `max_components` components, so that reducing them does not
-  /// allocate (the output mixture is the caller's: BinghamMixture::reserve).
+  /// allocate (the output mixture is the caller's: BinghamMixture::reserve). The M+R filter calls it
+  /// before a step whose product is larger than any before. An override reserves its own work space
+  /// and calls MixtureReducer::reserve (the assignment's storage).
   virtual void reserve(std::size_t max_components);
 
   /// What the last reduce() did (all zero before the first).

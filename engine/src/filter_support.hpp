@@ -1,0 +1,34 @@
+#pragma once
+// What both filters share: wall-clock timing, the per-(step, stage) seeds and the arena choice.
+#include <oneapi/tbb/task_arena.h>
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace bmm::filter_detail {
+
+using Clock = std::chrono::steady_clock;
+inline double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+/// Independent 64-bit seeds for (base seed, step, stage): splitmix64 of a distinct input each.
+inline std::uint64_t derived_seed(std::uint64_t seed, std::size_t step, int stage) {
+  std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (4 * static_cast<std::uint64_t>(step) + static_cast<std::uint64_t>(stage) + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+/// The SMC stages' seed slots: step 0's prior, then per step.
+enum Stage { kPrior = 0, kResampling = 1, kFit = 2, kSampling = 3 };
+
+/// The host's arena if given, else a new one of `threads` threads owned by `owned`.
+oneapi::tbb::task_arena* choose_arena(oneapi::tbb::task_arena* host, int threads,
+                                      std::unique_ptr<oneapi::tbb::task_arena>& owned);
+
+/// Empty if `threads` is valid, else why not.
+std::string check_threads(int threads);
+
+}  // namespace bmm::filter_detail
