@@ -1,10 +1,14 @@
 find_package(benchmark REQUIRED)
+# The counting allocators of the allocation-free tests (bench_latency counts allocations per step).
+if(NOT TARGET bmm_counting_allocator)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/tests/counting_allocator ${CMAKE_CURRENT_BINARY_DIR}/counting_allocator)
+endif()
 # Each bench/bench_*.cpp is its own Google Benchmark program.
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 foreach(source ${bench_sources})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE bmm::bmm benchmark::benchmark_main)
+  target_link_libraries(${name} PRIVATE bmm::bmm bmm_counting_allocator benchmark::benchmark_main)
   target_include_directories(${name} SYSTEM PRIVATE ${PCG_INCLUDE_DIR} ${xsimd_INCLUDE_DIRS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/kernels/src ${PROJECT_SOURCE_DIR}/models/src)
   if(BMM_NATIVE)
