@@ -1,8 +1,13 @@
 find_package(doctest REQUIRED)
 include(${doctest_DIR}/doctest.cmake)
 
+add_subdirectory(support)
+if(NOT TARGET bmm_counting_allocator)
+  add_subdirectory(counting_allocator)
+endif()
+
 add_library(bmm_test_main OBJECT doctest_main.cpp)
-target_link_libraries(bmm_test_main PUBLIC doctest::doctest)
+target_link_libraries(bmm_test_main PUBLIC bmm_test_support)
 
 # Each tests/test_*.cpp is its own executable; every TEST_CASE becomes a CTest test.
 file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
@@ -16,12 +21,8 @@ foreach(source ${test_sources})
   if(name MATCHES "^test_cli")
     add_dependencies(${name} bmm_cli)
   endif()
-  target_link_libraries(${name} PRIVATE bmm::bmm bmm_test_main doctest::doctest
-                        nlohmann_json::nlohmann_json)
-  target_include_directories(${name} SYSTEM PRIVATE ${PCG_INCLUDE_DIR})
-  target_compile_definitions(${name} PRIVATE
-    BMM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
-    BMM_CLI_PATH="$<$<TARGET_EXISTS:bmm_cli>:$<TARGET_FILE:bmm_cli>>")
+  target_link_libraries(${name} PRIVATE bmm_test_main bmm_test_support bmm_counting_allocator)
   target_compile_options(${name} PRIVATE -Wall -Wextra)
-  doctest_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 600)
+  # A test case that cannot run here (BMM_SKIP) exits with 77: CTest reports it as skipped, not passed.
+  doctest_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 endforeach()

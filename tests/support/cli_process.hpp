@@ -3,6 +3,8 @@
 // and the checks every CLI test makes of a run: success (exit 0, silent stderr) or the one-line error.
 #include "bmm/kernels/quaternion.hpp"
 
+#include "temp_dir.hpp"
+
 #include <doctest/doctest.h>
 
 #include <fcntl.h>
@@ -44,43 +46,6 @@ inline constexpr bool kSanitized = false;
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "bmm-test-XXXXXX").string();
-    REQUIRE(mkdtemp(tmpl.data()) != nullptr);
-    path = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-  std::string write(const std::string& name, const std::string& text) const {
-    std::ofstream(path / name, std::ios::binary) << text;
-    return file(name);
-  }
-};
-
-inline std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-/// The first `max` bytes of file `p`; its whole size in `*size`.
-inline std::string slurp(const fs::path& p, std::size_t max, std::size_t* size) {
-  std::error_code ec;
-  const auto bytes = fs::file_size(p, ec);
-  *size = ec ? 0 : static_cast<std::size_t>(bytes);
-  if (*size <= max) return slurp(p);
-  std::ifstream in(p, std::ios::binary);
-  std::string text(max, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(max));
-  return text;
-}
-
 struct Run {
   int status = -1;  // exit status, or -1 if the process did not exit normally
   int signal = 0;   // the signal that ended it (0: it exited)
@@ -91,6 +56,7 @@ struct Run {
   std::size_t out_size = 0;  // bytes the run wrote to stdout (when captured: no stdout_path given)
   std::size_t err_size = 0;  // bytes the run wrote to stderr
   std::string out_path;
+  double seconds = 0;        // wall time from the spawn to the child's end
 };
 
 /// Limits and environment of one run; the defaults run it as before (no time box, the test's environment).
@@ -98,6 +64,8 @@ struct RunOptions {
   double timeout_seconds = 0;          ///< > 0: SIGKILL the child after this long (Run::timed_out)
   long kill_above_rss_kib = 0;         ///< > 0: SIGKILL the child once its RSS exceeds this (polled)
   std::vector<std::string> env = {};   ///< "NAME=value" entries added to (or replacing) the environment
+  std::vector<std::string> unset_env = {};  ///< names of variables of the test's environment not passed on
+  int stdin_fd = -1;                   ///< >= 0: the child's stdin is this descriptor (not stdin_path)
   std::size_t capture_max = std::numeric_limits<std::size_t>::max();  ///< bytes kept in Run::out and ::err
 };
 
@@ -128,17 +96,21 @@ inline Run run_bmm(const TempDir& dir, const std::vector<std::string>& args, std
 
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 0, stdin_path.c_str(), O_RDONLY, 0);
+  if (options.stdin_fd >= 0) posix_spawn_file_actions_adddup2(&actions, options.stdin_fd, 0);
+  else posix_spawn_file_actions_addopen(&actions, 0, stdin_path.c_str(), O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&actions, 1, stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_addopen(&actions, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  // The environment: the test's, with options.env's entries added or replacing those of the same name.
+  // The environment: the test's without options.unset_env, with options.env's entries added or
+  // replacing those of the same name.
   std::vector<std::string> env_storage;
   for (char** e = environ; *e != nullptr; ++e) {
     const std::string entry = *e;
     const std::string name = entry.substr(0, entry.find('=') + 1);
     const bool replaced = std::any_of(options.env.begin(), options.env.end(),
                                       [&](const std::string& o) { return o.rfind(name, 0) == 0; });
-    if (!replaced) env_storage.push_back(entry);
+    const bool unset = std::any_of(options.unset_env.begin(), options.unset_env.end(),
+                                   [&](const std::string& u) { return u + "=" == name; });
+    if (!replaced && !unset) env_storage.push_back(entry);
   }
   env_storage.insert(env_storage.end(), options.env.begin(), options.env.end());
   std::vector<char*> envp;
@@ -146,6 +118,7 @@ inline Run run_bmm(const TempDir& dir, const std::vector<std::string>& args, std
   envp.push_back(nullptr);
 
   pid_t pid = 0;
+  const auto start = std::chrono::steady_clock::now();
   const int spawned = posix_spawn(&pid, BMM_CLI_PATH, &actions, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&actions);
   REQUIRE_MESSAGE(spawned == 0, "posix_spawn " << BMM_CLI_PATH << " failed: " << spawned);
@@ -157,7 +130,7 @@ inline Run run_bmm(const TempDir& dir, const std::vector<std::string>& args, std
     REQUIRE(wait4(pid, &wstatus, 0, &usage) == pid);
   } else {
     // Poll: sleep 1 ms, doubling to 20 ms, between checks of the time box and the resident set.
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(options.timeout_seconds);
+    const auto deadline = start + std::chrono::duration<double>(options.timeout_seconds);
     auto pause = std::chrono::milliseconds(1);
     for (;;) {
       const pid_t done = wait4(pid, &wstatus, WNOHANG, &usage);
@@ -177,6 +150,7 @@ inline Run run_bmm(const TempDir& dir, const std::vector<std::string>& args, std
     }
   }
 
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   r.status = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
   r.signal = WIFSIGNALED(wstatus) ? WTERMSIG(wstatus) : 0;
   r.peak_rss_kib = usage.ru_maxrss;

@@ -7,6 +7,8 @@
 #include <Eigen/Core>
 #include <Eigen/QR>
 
+#include <oneapi/tbb/global_control.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -56,6 +58,9 @@ inline Eigen::Vector4d random_unit(std::mt19937_64& rng) {
   return v.normalized();
 }
 
+/// A uniformly random rotation: random_unit as a quaternion.
+inline bmm::Quaternion random_rotation(std::mt19937_64& rng) { return bmm::Quaternion::from_wxyz(random_unit(rng)); }
+
 /// An orthonormal Bingham basis whose last column (the mode) is the unit quaternion q, the others
 /// q o (i, j, k): column i is q o e_i, i.e. the columns of q's left-multiplication matrix L(q),
 /// reordered (L(q) is orthogonal and L(q) (1, 0, 0, 0) = q).
@@ -75,6 +80,13 @@ inline Eigen::Matrix4d basis_with_mode(const Eigen::Vector4d& mode) {
 inline bmm::Quaternion axis_angle(double angle, double x, double y, double z) {
   const double n = std::sqrt(x * x + y * y + z * z);
   return {std::cos(angle / 2), std::sin(angle / 2) * x / n, std::sin(angle / 2) * y / n, std::sin(angle / 2) * z / n};
+}
+
+/// The threads a oneTBB arena may use in this process (oneTBB's max_allowed_parallelism, by default
+/// the cores it may run on): a filter asked for more threads uses this many.
+inline int allowed_threads() {
+  return static_cast<int>(
+      oneapi::tbb::global_control::active_value(oneapi::tbb::global_control::max_allowed_parallelism));
 }
 
 /// True when BMM_TEST_QUICK is set (the sanitizer test presets set it): long statistical tests then run

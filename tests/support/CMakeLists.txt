@@ -1,0 +1,10 @@
+# What the test programs share: the headers of this folder (reference data and seeded generators,
+# temporary directories, error_of, BMM_SKIP, running the bmm tool) and the skip state.
+add_library(bmm_test_support STATIC skip.cpp)
+target_include_directories(bmm_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(bmm_test_support SYSTEM PUBLIC ${PCG_INCLUDE_DIR})
+target_link_libraries(bmm_test_support PUBLIC bmm::bmm doctest::doctest nlohmann_json::nlohmann_json)
+target_compile_definitions(bmm_test_support PUBLIC
+  BMM_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
+  BMM_CLI_PATH="$<$<TARGET_EXISTS:bmm_cli>:$<TARGET_FILE:bmm_cli>>")
+target_compile_options(bmm_test_support PRIVATE -Wall -Wextra)

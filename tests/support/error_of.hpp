@@ -1,0 +1,51 @@
+#pragma once
+// The message of the exception a piece of code throws, for checks of error texts. Code that throws
+// nothing (or an exception of another type) fails the test at the caller's line, and the returned text
+// is a sentinel that no expected message contains, so a check on it cannot pass by accident.
+#include <doctest/doctest.h>
+
+#include <exception>
+#include <initializer_list>
+#include <source_location>
+#include <stdexcept>
+#include <string>
+#include <typeinfo>
+#include <utility>
+
+namespace bmm::test {
+
+/// What error_of returns when `f` throws nothing.
+inline constexpr const char* kNothingThrown = "<error_of: nothing was thrown>";
+
+/// The what() of the `Expected` exception `f()` throws (e.g. error_of<bmm::io::Error>(...)). If it
+/// throws nothing, a failed check (at the caller's file and line) and kNothingThrown; if it throws
+/// another std::exception, a failed check naming its type and message, and that message.
+template <class Expected = std::exception, class F>
+std::string error_of(F&& f, std::source_location where = std::source_location::current()) {
+  try {
+    f();
+  } catch (const Expected& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAIL_CHECK_AT(where.file_name(), static_cast<int>(where.line()),
+                      "expected a " << typeid(Expected).name() << ", got a " << typeid(e).name() << ": " << e.what());
+    return e.what();
+  }
+  ADD_FAIL_CHECK_AT(where.file_name(), static_cast<int>(where.line()),
+                    "expected a " << typeid(Expected).name() << ", nothing was thrown");
+  return kNothingThrown;
+}
+
+/// error_of<std::invalid_argument>: the library's validation errors (bmm::io::Error derives from it).
+template <class F>
+std::string invalid_argument_of(F&& f, std::source_location where = std::source_location::current()) {
+  return error_of<std::invalid_argument>(std::forward<F>(f), where);
+}
+
+/// Checks that `message` contains every one of `words`, naming the missing ones.
+inline void check_contains(const std::string& message, std::initializer_list<const char*> words) {
+  for (const char* word : words)
+    CHECK_MESSAGE(message.find(word) != std::string::npos, "'" << word << "' not in: " << message);
+}
+
+}  // namespace bmm::test
