@@ -4,6 +4,8 @@
 // concentrations and basis, which never forms A at all.
 #include "bmm/kernels/bingham_kernel.hpp"
 
+#include "test_support.hpp"
+
 #include <doctest/doctest.h>
 #include <Eigen/Dense>
 
@@ -31,14 +33,7 @@ constexpr double eps() {
   return std::numeric_limits<T>::epsilon();
 }
 
-/// Random orthonormal 4 x 4 basis (Q of the QR decomposition of a Gaussian matrix).
-Eigen::Matrix4d random_basis(std::mt19937_64& rng) {
-  std::normal_distribution<double> g;
-  Eigen::Matrix4d m;
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) m(i, j) = g(rng);
-  return Eigen::HouseholderQR<Eigen::Matrix4d>(m).householderQ();
-}
+using bmm::test::random_basis;
 
 struct Case {
   Eigen::Vector3d kappa;  // k1, k2, k3 <= 0 (k4 = 0)

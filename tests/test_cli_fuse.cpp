@@ -51,9 +51,7 @@ double mean_error_last(const std::vector<Estimate>& estimates, std::size_t last)
 
 // --- generated sequences -------------------------------------------------------------------------------
 
-bmm::Quaternion random_rotation(std::mt19937_64& rng) {
-  return bmm::Quaternion::from_wxyz(bmm::test::random_unit(rng));
-}
+using bmm::test::random_rotation;
 
 constexpr std::size_t kViews = 20;
 constexpr double kNoiseKappa = -1200;  // 68% of the noise within ~4 degrees
@@ -188,7 +186,7 @@ TEST_CASE("fuse --json: one object per view with the MAP and the step summary") 
       CHECK(s["seconds"].get<double>() >= 0);
       CHECK(s["map_seconds"].get<double>() >= 0);
       CHECK(s["threads_requested"].get<int>() == 2);
-      CHECK(s["threads_used"].get<int>() == 2);
+      CHECK(s["threads_used"].get<int>() == std::min(2, bmm::test::allowed_threads()));  // 1 on one core
       const std::size_t components = s["components"].get<std::size_t>();
       CHECK(components >= 1);
       if (filter == "smc") {

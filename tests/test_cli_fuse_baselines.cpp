@@ -53,7 +53,7 @@ double grid_spacing_deg(std::size_t G) {
 const bmm::Quaternion& truth_orientation() {
   static const bmm::Quaternion q = [] {
     std::mt19937_64 rng(20261212);
-    return bmm::Quaternion::from_wxyz(bmm::test::random_unit(rng));
+    return bmm::test::random_rotation(rng);
   }();
   return q;
 }

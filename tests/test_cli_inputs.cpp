@@ -21,81 +21,30 @@
 
 namespace {
 
+using bmm::test::command_line;
 using bmm::test::printable_line;
 using bmm::test::slurp;
 using bmm::test::TempDir;
 namespace fs = std::filesystem;
 
-struct Result {
-  int status = -1;  // exit status; -1 if killed by a signal (or by the time box)
-  std::string out, err;
-  long max_rss_kb = 0;
-  double seconds = 0;
-};
+using bmm::test::Run;
 
-// `bmm args...` with extra environment variables, stdin from `stdin_path` (or from the descriptor
-// `stdin_fd` if >= 0), killed if it runs longer than `time_box`.
-Result run(const TempDir& dir, const std::vector<std::string>& args, const std::vector<std::string>& env = {},
-           const std::string& stdin_path = "/dev/null", int stdin_fd = -1,
-           std::chrono::seconds time_box = std::chrono::seconds(120)) {
-  static int counter = 0;
-  ++counter;
-  const std::string out_path = dir.file("out-" + std::to_string(counter)), err_path = dir.file("err-" + std::to_string(counter));
-  std::vector<std::string> argv_storage = {BMM_CLI_PATH};
-  argv_storage.insert(argv_storage.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_storage) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  std::vector<std::string> env_storage;
-  for (char** e = environ; *e; ++e)
-    if (std::string(*e).rfind("BMM_MAX_INPUT_BYTES=", 0) != 0) env_storage.emplace_back(*e);
-  env_storage.insert(env_storage.end(), env.begin(), env.end());
-  std::vector<char*> envp;
-  for (auto& e : env_storage) envp.push_back(e.data());
-  envp.push_back(nullptr);
-
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  if (stdin_fd >= 0) posix_spawn_file_actions_adddup2(&actions, stdin_fd, 0);
-  else posix_spawn_file_actions_addopen(&actions, 0, stdin_path.c_str(), O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 1, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = 0;
-  const auto start = std::chrono::steady_clock::now();
-  const int spawned = posix_spawn(&pid, BMM_CLI_PATH, &actions, nullptr, argv.data(), envp.data());
-  posix_spawn_file_actions_destroy(&actions);
-  REQUIRE(spawned == 0);
-  int wstatus = 0;
-  rusage usage{};
-  for (;;) {
-    const pid_t done = wait4(pid, &wstatus, WNOHANG, &usage);
-    REQUIRE(done >= 0);
-    if (done == pid) break;
-    if (std::chrono::steady_clock::now() - start > time_box) {
-      kill(pid, SIGKILL);  // a hang: reported as a failed run
-      REQUIRE(wait4(pid, &wstatus, 0, &usage) == pid);
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  Result r;
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  r.status = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
-  r.out = slurp(out_path);
-  r.err = slurp(err_path);
-  r.max_rss_kb = usage.ru_maxrss;
-  return r;
-}
-
-std::string joined(const std::vector<std::string>& args) {
-  std::string s = "bmm";
-  for (const auto& a : args) s += " " + a.substr(0, 80);
-  return s;
+// `bmm args...` with extra environment variables (and no BMM_MAX_INPUT_BYTES of the test's own), stdin
+// from `stdin_path` (or from the descriptor `stdin_fd` if >= 0), killed if it runs longer than `time_box`.
+Run run(const TempDir& dir, const std::vector<std::string>& args, const std::vector<std::string>& env = {},
+        const std::string& stdin_path = "/dev/null", int stdin_fd = -1,
+        std::chrono::seconds time_box = std::chrono::seconds(120)) {
+  bmm::test::RunOptions options;
+  options.env = env;
+  options.unset_env = {"BMM_MAX_INPUT_BYTES"};
+  options.stdin_fd = stdin_fd;
+  options.timeout_seconds = static_cast<double>(time_box.count());
+  return bmm::test::run_bmm(dir, args, "", stdin_path, options);
 }
 
 // Exit 2, nothing on stdout, one printable line containing every one of `words`.
-void check_error(const Result& r, const std::vector<std::string>& args, const std::vector<std::string>& words) {
-  INFO(joined(args), "\nstderr: ", r.err.substr(0, 600), "\nstdout: ", r.out.substr(0, 200));
+void check_error(const Run& r, const std::vector<std::string>& args, const std::vector<std::string>& words) {
+  INFO(command_line(args), "\nstderr: ", r.err.substr(0, 600), "\nstdout: ", r.out.substr(0, 200));
   CHECK(r.status == 2);
   CHECK(r.out.empty());
   CHECK(printable_line(r.err));
@@ -178,7 +127,7 @@ TEST_CASE("every input of every subcommand: a directory, a device, a file over B
       check_error(run(dir, args, {"BMM_MAX_INPUT_BYTES=4096"}), args,
                   {big + ": larger than the input limit of 4096 bytes (BMM_MAX_INPUT_BYTES raises it)"});
     }
-    CHECK_MESSAGE(!fs::exists(dir.path / "out.png"), joined(slot));
+    CHECK_MESSAGE(!fs::exists(dir.path / "out.png"), command_line(slot));
   }
 }
 
@@ -186,7 +135,7 @@ TEST_CASE("BMM_MAX_INPUT_BYTES: a file at the limit is read, one byte over refus
   TempDir dir;
   const std::string samples = dir.write("s.csv", kSamples);
   const std::string size = std::to_string(kSamples.size());
-  const Result ok = run(dir, {"fit", samples}, {"BMM_MAX_INPUT_BYTES=" + size});
+  const Run ok = run(dir, {"fit", samples}, {"BMM_MAX_INPUT_BYTES=" + size});
   INFO(ok.err);
   CHECK(ok.status == 0);
   CHECK(ok.err.empty());
@@ -217,7 +166,7 @@ TEST_CASE("standard input stops at the limit: a pipe, a file and /dev/zero redir
   REQUIRE(pipe(fds) == 0);
   REQUIRE(write(fds[1], kSamples.data(), kSamples.size()) == static_cast<ssize_t>(kSamples.size()));
   close(fds[1]);
-  const Result ok = run(dir, {"fit", "-"}, limit, "", fds[0]);
+  const Run ok = run(dir, {"fit", "-"}, limit, "", fds[0]);
   close(fds[0]);
   CHECK(ok.status == 0);
   CHECK(ok.err.empty());
@@ -228,14 +177,14 @@ TEST_CASE("a FIFO: without a writer an error after the 10 s wait, with a writer 
   const std::string fifo = dir.file("fifo");
   REQUIRE(mkfifo(fifo.c_str(), 0600) == 0);
   // Ends at all (the time box, 120 s, is far above the documented 10 s wait: no speed is asserted).
-  const Result r = run(dir, {"fit", fifo});
+  const Run r = run(dir, {"fit", fifo});
   check_error(r, {"fit", fifo}, {fifo + ": no writer (or no data) on the FIFO after 10 s"});
 
   std::thread writer([&] {
     std::ofstream out(fifo, std::ios::binary);  // opens once the child has opened its end
     out << kSamples;
   });
-  const Result ok = run(dir, {"fit", fifo});
+  const Run ok = run(dir, {"fit", fifo});
   writer.join();
   INFO(ok.err);
   CHECK(ok.status == 0);
@@ -252,8 +201,8 @@ TEST_CASE("JSON nesting: 64 levels accepted, 65 and 100,000 refused, by every JS
   const std::string m64 = dir.write("m64.json", R"({"components": [{"weight": 1, "kappa": [-3, -2, -1], "V": )" +
                                                     kIdentityV + R"(, "x": )" + nested(61) + "}]}");
   for (const auto& args : std::vector<std::vector<std::string>>{{"entropy", b64}, {"sample", b64, "-n", "2"}, {"egi", m64, "-n", "100", "-o", dir.file("ok.png")}}) {
-    const Result r = run(dir, args);
-    INFO(joined(args), "\n", r.err);
+    const Run r = run(dir, args);
+    INFO(command_line(args), "\n", r.err);
     CHECK(r.status == 0);
     CHECK(r.err.empty());
   }
@@ -295,9 +244,9 @@ TEST_CASE("a header of 50 MB of commas is refused with a small peak RSS") {
   };
   for (const auto& slot : csv_slots) {
     const auto args = expand(dir, slot, wide);
-    const Result r = run(dir, args);
+    const Run r = run(dir, args);
     check_error(r, args, {"wide.csv:1: "});
     // The file is 50 MB and read whole (within the 1 GiB limit); a field per comma would be 800 MB.
-    CHECK_MESSAGE(r.max_rss_kb < 200 * 1024, joined(args) << ": peak RSS " << r.max_rss_kb << " KB");
+    CHECK_MESSAGE(r.peak_rss_kib < 200 * 1024, command_line(args) << ": peak RSS " << r.peak_rss_kib << " KB");
   }
 }

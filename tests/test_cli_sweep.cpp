@@ -3,6 +3,7 @@
 // same for --threads 1 and 2 and — if an MPI launcher is installed and bmm is built with MPI — for
 // `mpirun -n 2`; errors are one line, exit 2.
 #include "cli_process.hpp"
+#include "skip.hpp"
 
 #include "bmm/engine/filters.hpp"
 #include "bmm/engine/sweep.hpp"
@@ -96,13 +97,13 @@ std::string find_on_path(const std::string& name) {
   return {};
 }
 
-// mpirun's path, ready to run as root and under ASan; empty (with a note why) if the test must be
-// skipped: no launcher, or a bmm built without MPI.
-std::string prepare_mpirun(const TempDir& dir) {
+// mpirun's path, ready to run as root and under ASan; empty, with the reason in `*skip_reason`, if
+// the test cannot run here: no launcher, or a bmm built without MPI.
+std::string prepare_mpirun(const TempDir& dir, std::string* skip_reason) {
   const std::string mpirun = find_on_path("mpirun");
   const auto help = run_bmm(dir, {"sweep", "--help"});
   if (mpirun.empty() || help.out.find("built with MPI") == std::string::npos) {
-    MESSAGE("skipped: " << (mpirun.empty() ? "no mpirun on PATH" : "bmm is built without MPI"));
+    *skip_reason = mpirun.empty() ? "no mpirun on PATH" : "bmm is built without MPI";
     return {};
   }
   ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
@@ -179,8 +180,9 @@ TEST_CASE("bmm sweep: CSV rows and columns, metrics equal a direct computation, 
 
 TEST_CASE("bmm sweep under mpirun -n 2: byte-identical CSV") {
   TempDir dir;
-  const std::string mpirun = prepare_mpirun(dir);
-  if (mpirun.empty()) return;
+  std::string skip_reason;
+  const std::string mpirun = prepare_mpirun(dir, &skip_reason);
+  if (mpirun.empty()) BMM_SKIP(skip_reason);
   REQUIRE(run_bmm(dir, {"synth", "filter", "--seed", "3", "--out-dir", dir.file("filter")}).status == 0);
   REQUIRE(run_bmm(dir, {"synth", "control", "--seed", "3", "--out-dir", dir.file("control")}).status == 0);
   // Baselines on (histogram on a small grid), product weights both ways: 2 SMC + 4 M+R + raw, average
@@ -210,8 +212,9 @@ TEST_CASE("bmm sweep under mpirun: a setup error on one rank only ends every ran
   // (`mpirun -n 1 A : -n 1 B`) gives the two ranks different arguments. Before the ranks agreed on
   // setup failures, the healthy rank went on and waited in the gather for ever (`timeout` ends that).
   TempDir dir;
-  const std::string mpirun = prepare_mpirun(dir);
-  if (mpirun.empty()) return;
+  std::string skip_reason;
+  const std::string mpirun = prepare_mpirun(dir, &skip_reason);
+  if (mpirun.empty()) BMM_SKIP(skip_reason);
   REQUIRE(run_bmm(dir, {"synth", "control", "--seed", "3", "--out-dir", dir.file("control")}).status == 0);
   const std::string config = dir.write("grid.json", kConfig);
   const std::string good = std::string(BMM_CLI_PATH) + " sweep '" + dir.file("control") + "' --config '" + config +

@@ -6,6 +6,7 @@
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/models/sampling.hpp"
 #include "bmm/models/synthetic.hpp"
+#include "skip.hpp"
 #include "test_support.hpp"
 
 #include <doctest/doctest.h>
@@ -36,7 +37,7 @@ std::vector<Quaternion> generate(const Quaternion& q, double noise_kappa, const 
   return z;
 }
 
-Quaternion random_rotation(std::mt19937_64& rng) { return Quaternion::from_wxyz(test::random_unit(rng)); }
+using test::random_rotation;
 
 double map_error_deg(const BinghamMixture& posterior, const Quaternion& truth, std::uint64_t seed) {
   MapOptions o;
@@ -194,6 +195,7 @@ TEST_CASE("M+R with p_S on a flipped sequence: exact product weights keep the tr
 }
 
 TEST_CASE("same seed, same SMC posterior on 1 and 2 threads") {
+  if (test::allowed_threads() < 2) BMM_SKIP("this process may use only 1 thread, 2 are compared with 1");
   const GaussianMeasurementModel model;
   const BinghamMixture l1 = model.measurement_mixture(Quaternion(0.5, 0.5, 0.5, 0.5));
   const BinghamMixture l2 = model.measurement_mixture(Quaternion(0.5, 0.5, 0.5, -0.5).normalized());
@@ -241,6 +243,7 @@ std::size_t process_threads() {
 }  // namespace
 
 TEST_CASE("a host arena: the filter runs in it, and nested filters add no threads beyond oneTBB's pool") {
+  if (!std::filesystem::is_directory("/proc/self/task")) BMM_SKIP("no /proc/self/task to count the threads");
   const GaussianMeasurementModel model;
   const BinghamMixture l1 = model.measurement_mixture(Quaternion(0.5, 0.5, 0.5, 0.5));
   const BinghamMixture l2 = model.measurement_mixture(Quaternion(0.5, 0.5, 0.5, -0.5).normalized());

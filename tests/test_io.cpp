@@ -7,6 +7,10 @@
 #include "bmm/io/samples_csv.hpp"
 #include "bmm/io/text.hpp"
 
+#include "error_of.hpp"
+#include "temp_dir.hpp"
+#include "test_support.hpp"
+
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
@@ -28,52 +32,16 @@ using bmm::Quaternion;
 
 namespace {
 
-// The message of the io::Error that `f` throws ("" and a failed check if it throws nothing).
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const bmm::io::Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    FAIL_CHECK("threw a std::exception that is not a bmm::io::Error: " << e.what());
-    return e.what();
-  }
-  FAIL_CHECK("no exception");
-  return {};
-}
-
-void check_contains(const std::string& message, std::initializer_list<const char*> words) {
-  for (const char* word : words) CHECK_MESSAGE(message.find(word) != std::string::npos, "'" << word << "' not in: " << message);
-}
-
-// A random orthonormal basis: Q of a Gaussian matrix (Haar-distributed up to column signs).
-Eigen::Matrix4d random_basis(std::mt19937_64& rng) {
-  std::normal_distribution<double> normal;
-  Eigen::Matrix4d g;
-  for (int i = 0; i < 16; ++i) g(i) = normal(rng);
-  return Eigen::HouseholderQR<Eigen::Matrix4d>(g).householderQ();
-}
+using bmm::test::check_contains;
+using bmm::test::error_of;
+using bmm::test::random_basis;
+using bmm::test::TempDir;
 
 const char* kIdentityV = R"([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])";
 
 std::string bingham_text(const std::string& kappa, const std::string& V) {
   return R"({"kappa": )" + kappa + R"(, "V": )" + V + "}";
 }
-
-// A fresh directory, removed with everything in it at scope exit.
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "bmm-test-io-XXXXXX").string();
-    REQUIRE(mkdtemp(tmpl.data()) != nullptr);
-    path = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
 
 }  // namespace
 
@@ -100,12 +68,12 @@ TEST_CASE("strict numbers: the whole token, finite, std::from_chars grammar") {
 
   const auto list = bmm::io::parse_double_list(" -1, -2.5 ,0", 3, "--kappa");
   CHECK(list == std::vector<double>{-1, -2.5, 0});
-  check_contains(error_of([] { bmm::io::parse_double_list("1,x,3", 3, "--kappa"); }),
+  check_contains(error_of<bmm::io::Error>([] { bmm::io::parse_double_list("1,x,3", 3, "--kappa"); }),
                  {"--kappa", "item 2", "'x' is not a number"});
-  check_contains(error_of([] { bmm::io::parse_double_list("1,2", 3, "--kappa"); }),
+  check_contains(error_of<bmm::io::Error>([] { bmm::io::parse_double_list("1,2", 3, "--kappa"); }),
                  {"--kappa", "expected 3", "got 2"});
-  check_contains(error_of([] { bmm::io::parse_double_list("1,,3", 3, "--kappa"); }), {"item 2", "empty"});
-  check_contains(error_of([] { bmm::io::parse_double_list("1,inf,3", 3, "--kappa"); }), {"item 2", "not finite"});
+  check_contains(error_of<bmm::io::Error>([] { bmm::io::parse_double_list("1,,3", 3, "--kappa"); }), {"item 2", "empty"});
+  check_contains(error_of<bmm::io::Error>([] { bmm::io::parse_double_list("1,inf,3", 3, "--kappa"); }), {"item 2", "not finite"});
 }
 
 TEST_CASE("format_json keeps member order and every double's bits") {
@@ -181,7 +149,7 @@ TEST_CASE("Bingham JSON: the documented layout, V as columns, unknown fields ign
 
 TEST_CASE("Bingham JSON: each malformed input names the source and the problem") {
   using bmm::io::parse_bingham_json;
-  const auto error = [](const std::string& text) { return error_of([&] { parse_bingham_json(text, "B.json"); }); };
+  const auto error = [](const std::string& text) { return error_of<bmm::io::Error>([&] { parse_bingham_json(text, "B.json"); }); };
 
   check_contains(error(""), {"B.json: ", "empty file"});
   check_contains(error("   \n"), {"B.json: ", "empty file"});
@@ -227,15 +195,15 @@ TEST_CASE("Bingham JSON files: write, read, and name the file in errors") {
   CHECK(back.kappa() == b.kappa());
   CHECK((back.basis() - b.basis()).cwiseAbs().maxCoeff() <= 1e-15);
 
-  check_contains(error_of([&] { bmm::io::read_bingham_json(dir.path / "missing.json"); }),
+  check_contains(error_of<bmm::io::Error>([&] { bmm::io::read_bingham_json(dir.path / "missing.json"); }),
                  {"missing.json", "cannot open", "No such file"});
-  check_contains(error_of([&] { bmm::io::read_bingham_json(dir.path); }), {"is a directory"});
+  check_contains(error_of<bmm::io::Error>([&] { bmm::io::read_bingham_json(dir.path); }), {"is a directory"});
   {
     std::ofstream(dir.path / "bad.json") << "{\"kappa\": [-1, -2, -3], \"V\": [}";
   }
-  check_contains(error_of([&] { bmm::io::read_bingham_json(dir.path / "bad.json"); }),
+  check_contains(error_of<bmm::io::Error>([&] { bmm::io::read_bingham_json(dir.path / "bad.json"); }),
                  {"bad.json: parse error at line 1, column"});
-  check_contains(error_of([&] { bmm::io::write_bingham_json(dir.path / "no-such-dir" / "B.json", b); }),
+  check_contains(error_of<bmm::io::Error>([&] { bmm::io::write_bingham_json(dir.path / "no-such-dir" / "B.json", b); }),
                  {"no-such-dir", "cannot write"});
 }
 
@@ -276,7 +244,7 @@ TEST_CASE("sample CSV: write then read is exact, with and without weights") {
   const auto from_file = bmm::io::read_samples_csv(dir.path / "s.csv");
   CHECK(from_file.samples.size() == q.size());
   CHECK(from_file.weights == weights);
-  check_contains(error_of([&] { bmm::io::read_samples_csv(dir.path / "none.csv"); }), {"none.csv", "cannot open"});
+  check_contains(error_of<bmm::io::Error>([&] { bmm::io::read_samples_csv(dir.path / "none.csv"); }), {"none.csv", "cannot open"});
 }
 
 TEST_CASE("sample CSV: columns by name, whitespace, CRLF, BOM, trailing blank lines") {
@@ -300,7 +268,7 @@ TEST_CASE("sample CSV: columns by name, whitespace, CRLF, BOM, trailing blank li
 
 TEST_CASE("sample CSV: each malformed input names file, line, column and problem") {
   const auto error = [](const std::string& text) {
-    return error_of([&] { bmm::io::parse_samples_csv(text, "samples.csv"); });
+    return error_of<bmm::io::Error>([&] { bmm::io::parse_samples_csv(text, "samples.csv"); });
   };
   const std::string header = "w,x,y,z\n";
   const std::string good = "1,0,0,0\n";

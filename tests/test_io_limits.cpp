@@ -8,6 +8,9 @@
 #include "bmm/io/sequence.hpp"
 #include "bmm/io/text.hpp"
 
+#include "error_of.hpp"
+#include "temp_dir.hpp"
+
 #include <doctest/doctest.h>
 
 #include <fcntl.h>
@@ -32,32 +35,8 @@ namespace {
 namespace fs = std::filesystem;
 using bmm::io::ReadLimits;
 
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {  // io::Error and read_sweep_config's errors
-    return e.what();
-  }
-  return {};
-}
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "bmm-limits-XXXXXX").string();
-    REQUIRE(mkdtemp(tmpl.data()) != nullptr);
-    path = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  fs::path write(const std::string& name, const std::string& text) const {
-    std::ofstream(path / name, std::ios::binary) << text;
-    return path / name;
-  }
-};
+using bmm::test::invalid_argument_of;  // io::Error and read_sweep_config's errors
+using bmm::test::TempDir;
 
 bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
@@ -91,10 +70,10 @@ const std::vector<std::pair<std::string, std::function<void(const std::string&)>
 
 TEST_CASE("read_text_file: a directory, a device and a missing file are named as such") {
   TempDir dir;
-  CHECK(contains(error_of([&] { bmm::io::read_text_file(dir.path); }), ": is a directory, expected a file"));
-  CHECK(error_of([] { bmm::io::read_text_file("/dev/zero"); }) == "/dev/zero: is a device, expected a file");
-  CHECK(error_of([] { bmm::io::read_text_file("/dev/null"); }) == "/dev/null: is a device, expected a file");
-  CHECK(contains(error_of([&] { bmm::io::read_text_file(dir.path / "missing"); }), "cannot open (No such file"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::read_text_file(dir.path); }), ": is a directory, expected a file"));
+  CHECK(invalid_argument_of([] { bmm::io::read_text_file("/dev/zero"); }) == "/dev/zero: is a device, expected a file");
+  CHECK(invalid_argument_of([] { bmm::io::read_text_file("/dev/null"); }) == "/dev/null: is a device, expected a file");
+  CHECK(contains(invalid_argument_of([&] { bmm::io::read_text_file(dir.path / "missing"); }), "cannot open (No such file"));
   // A Unix socket: open(2) fails with ENXIO; named as the device it is.
   const fs::path socket_path = dir.path / "sock";
   const int s = socket(AF_UNIX, SOCK_STREAM, 0);
@@ -104,7 +83,7 @@ TEST_CASE("read_text_file: a directory, a device and a missing file are named as
   REQUIRE(socket_path.string().size() < sizeof address.sun_path);
   std::strcpy(address.sun_path, socket_path.c_str());
   REQUIRE(bind(s, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0);
-  CHECK(error_of([&] { bmm::io::read_text_file(socket_path); }) == socket_path.string() + ": is a device, expected a file");
+  CHECK(invalid_argument_of([&] { bmm::io::read_text_file(socket_path); }) == socket_path.string() + ": is a device, expected a file");
   close(s);
 }
 
@@ -112,22 +91,22 @@ TEST_CASE("read_text_file: at the size limit accepted, one byte over refused wit
   TempDir dir;
   ReadLimits limits;
   limits.max_bytes = 1000;
-  const auto at = dir.write("at", std::string(1000, 'a'));
-  const auto over = dir.write("over", std::string(1001, 'a'));
+  const fs::path at = dir.write("at", std::string(1000, 'a'));
+  const fs::path over = dir.write("over", std::string(1001, 'a'));
   CHECK(bmm::io::read_text_file(at, limits).size() == 1000);
-  CHECK(error_of([&] { bmm::io::read_text_file(over, limits); }) ==
+  CHECK(invalid_argument_of([&] { bmm::io::read_text_file(over, limits); }) ==
         over.string() + ": larger than the input limit of 1000 bytes (ReadLimits::max_bytes raises it)");
   limits.max_bytes_name = "BMM_MAX_INPUT_BYTES";
-  CHECK(contains(error_of([&] { bmm::io::read_text_file(over, limits); }), "(BMM_MAX_INPUT_BYTES raises it)"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::read_text_file(over, limits); }), "(BMM_MAX_INPUT_BYTES raises it)"));
   // The readers pass their limits on.
   limits.max_bytes = 10;
   const auto samples = dir.write("s.csv", "w,x,y,z\n1,0,0,0\n");
-  CHECK(contains(error_of([&] { bmm::io::read_samples_csv(samples, limits); }), "larger than the input limit of 10"));
-  CHECK(contains(error_of([&] { bmm::io::read_rotation_sequence_csv(samples, limits); }), "input limit of 10"));
-  CHECK(contains(error_of([&] { bmm::io::read_view_sequence_csv(samples, limits); }), "input limit of 10"));
-  CHECK(contains(error_of([&] { bmm::io::read_directions_csv(samples, limits); }), "input limit of 10"));
-  CHECK(contains(error_of([&] { bmm::io::read_bingham_json(samples, limits); }), "input limit of 10"));
-  CHECK(contains(error_of([&] { bmm::io::read_mixture_json(samples, limits); }), "input limit of 10"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::read_samples_csv(samples, limits); }), "larger than the input limit of 10"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::read_rotation_sequence_csv(samples, limits); }), "input limit of 10"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::read_view_sequence_csv(samples, limits); }), "input limit of 10"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::read_directions_csv(samples, limits); }), "input limit of 10"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::read_bingham_json(samples, limits); }), "input limit of 10"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::read_mixture_json(samples, limits); }), "input limit of 10"));
 }
 
 TEST_CASE("read_text_fd: a stream stops at the limit (a pipe, /dev/zero)") {
@@ -143,7 +122,7 @@ TEST_CASE("read_text_fd: a stream stops at the limit (a pipe, /dev/zero)") {
     }
     close(fds[1]);
   });
-  CHECK(error_of([&] { bmm::io::read_text_fd(fds[0], "<stdin>", limits); }) ==
+  CHECK(invalid_argument_of([&] { bmm::io::read_text_fd(fds[0], "<stdin>", limits); }) ==
         "<stdin>: larger than the input limit of 100000 bytes (ReadLimits::max_bytes raises it)");
   close(fds[0]);
   writer.join();
@@ -151,7 +130,7 @@ TEST_CASE("read_text_fd: a stream stops at the limit (a pipe, /dev/zero)") {
 
   const int zero = open("/dev/zero", O_RDONLY);
   REQUIRE(zero >= 0);
-  CHECK(contains(error_of([&] { bmm::io::read_text_fd(zero, "<stdin>", limits); }), "larger than the input limit"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::read_text_fd(zero, "<stdin>", limits); }), "larger than the input limit"));
   close(zero);
 
   REQUIRE(pipe(fds) == 0);
@@ -169,7 +148,7 @@ TEST_CASE("read_text_file: a FIFO without a writer ends after the wait, with a w
   limits.fifo_wait = std::chrono::milliseconds(300);
   // Without a writer: the error after the wait (ending at all is the point; the time box is generous).
   const auto start = std::chrono::steady_clock::now();
-  CHECK(error_of([&] { bmm::io::read_text_file(fifo, limits); }) ==
+  CHECK(invalid_argument_of([&] { bmm::io::read_text_file(fifo, limits); }) ==
         fifo.string() + ": no writer (or no data) on the FIFO after 300 ms");
   CHECK(std::chrono::steady_clock::now() - start < std::chrono::seconds(60));
 
@@ -195,7 +174,7 @@ TEST_CASE("read_text_file: a FIFO without a writer ends after the wait, with a w
     }
     if (fd >= 0) close(fd);
   });
-  CHECK(contains(error_of([&] { bmm::io::read_text_file(fifo, limits); }), "larger than the input limit of 5000 bytes"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::read_text_file(fifo, limits); }), "larger than the input limit of 5000 bytes"));
   big.join();
   signal(SIGPIPE, old);
 }
@@ -207,24 +186,24 @@ TEST_CASE("JSON depth: 64 levels accepted, 65 refused before parsing, by every J
   CHECK_NOTHROW(bmm::io::format_json(nested(64)));
   // The sweep config has no ignored fields: at 64 the error is about the value, not the depth.
   const std::string config64 = R"({"kappa": )" + nested(63) + "}";
-  const std::string e64 = error_of([&] { bmm::read_sweep_config(config64, "grid.json", bmm::table1_grid()); });
+  const std::string e64 = invalid_argument_of([&] { bmm::read_sweep_config(config64, "grid.json", bmm::table1_grid()); });
   CHECK(contains(e64, "field \"kappa[0]\""));
   CHECK(!contains(e64, "nested"));
 
   // The object is level 1: level 65 is the 64th '[' of "extra" (bytes counted from 1).
   const std::string b65 = bingham_with_depth(65);
-  CHECK(error_of([&] { bmm::io::parse_bingham_json(b65, "b.json"); }) ==
+  CHECK(invalid_argument_of([&] { bmm::io::parse_bingham_json(b65, "b.json"); }) ==
         "b.json: JSON nested deeper than 64 levels at byte " + std::to_string(b65.find("\"extra\": ") + 9 + 64));
-  CHECK(contains(error_of([] { bmm::io::parse_mixture_json(mixture_with_depth(65), "m.json"); }),
+  CHECK(contains(invalid_argument_of([] { bmm::io::parse_mixture_json(mixture_with_depth(65), "m.json"); }),
                  "m.json: JSON nested deeper than 64 levels at byte "));
-  CHECK(error_of([] { bmm::io::format_json(nested(65)); }) == "format_json: JSON nested deeper than 64 levels at byte 65");
+  CHECK(invalid_argument_of([] { bmm::io::format_json(nested(65)); }) == "format_json: JSON nested deeper than 64 levels at byte 65");
   // {"kappa": is 10 bytes; its 64th '[' is byte 74.
-  CHECK(error_of([] { bmm::read_sweep_config(R"({"kappa": )" + nested(64) + "}", "grid.json", bmm::table1_grid()); }) ==
+  CHECK(invalid_argument_of([] { bmm::read_sweep_config(R"({"kappa": )" + nested(64) + "}", "grid.json", bmm::table1_grid()); }) ==
         "grid.json: JSON nested deeper than 64 levels at byte 74");
   // A custom limit.
   ReadLimits limits;
   limits.max_json_depth = 2;  // kBingham is 3 deep: object > "V" > a column
-  CHECK(contains(error_of([&] { bmm::io::parse_bingham_json(kBingham, "b.json", limits); }), "deeper than 2 levels"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::parse_bingham_json(kBingham, "b.json", limits); }), "deeper than 2 levels"));
   limits.max_json_depth = 3;
   CHECK(bmm::io::parse_bingham_json(kBingham, "b.json", limits).kappa()[2] == -1);
 }
@@ -233,12 +212,12 @@ TEST_CASE("JSON depth: 100,000 open brackets and a deep ignored field are refuse
   const std::string open(100'000, '[');
   for (const auto& [name, read] : json_readers()) {
     INFO(name);
-    CHECK(contains(error_of([&] { read(open); }), "JSON nested deeper than 64 levels at byte 65"));
-    CHECK(contains(error_of([&] { read(nested(100'000)); }), "JSON nested deeper than 64 levels at byte 65"));
+    CHECK(contains(invalid_argument_of([&] { read(open); }), "JSON nested deeper than 64 levels at byte 65"));
+    CHECK(contains(invalid_argument_of([&] { read(nested(100'000)); }), "JSON nested deeper than 64 levels at byte 65"));
   }
   const std::string deep_field = R"({"components": [{"weight": 1, "kappa": [-3, -2, -1], "V": )" + kIdentityV +
                                  R"(, "ignored": )" + nested(50'000) + "}]}";
-  CHECK(contains(error_of([&] { bmm::io::parse_mixture_json(deep_field, "m.json"); }), "m.json: JSON nested deeper than 64"));
+  CHECK(contains(invalid_argument_of([&] { bmm::io::parse_mixture_json(deep_field, "m.json"); }), "m.json: JSON nested deeper than 64"));
 }
 
 TEST_CASE("JSON depth: brackets inside strings do not count, escapes respected") {
@@ -251,21 +230,21 @@ TEST_CASE("JSON depth: brackets inside strings do not count, escapes respected")
 
 TEST_CASE("CSV columns: a header over the limit is refused before it is split, by every CSV reader") {
   const std::string wide(50'000'000, ',');  // 50,000,001 empty fields
-  CHECK(error_of([&] { bmm::io::parse_samples_csv(wide, "s.csv"); }) ==
+  CHECK(invalid_argument_of([&] { bmm::io::parse_samples_csv(wide, "s.csv"); }) ==
         "s.csv:1: header: more than 4096 columns (the limit; expected w,x,y,z or w,x,y,z,weight (any order))");
-  CHECK(error_of([&] { bmm::io::parse_rotation_sequence_csv(wide, "r.csv"); }) ==
+  CHECK(invalid_argument_of([&] { bmm::io::parse_rotation_sequence_csv(wide, "r.csv"); }) ==
         "r.csv:1: header: more than 4096 columns (the limit; expected view,w,x,y,z)");
-  CHECK(error_of([&] { bmm::io::parse_view_sequence_csv(wide, "v.csv"); }) ==
+  CHECK(invalid_argument_of([&] { bmm::io::parse_view_sequence_csv(wide, "v.csv"); }) ==
         "v.csv:1: header: more than 4096 columns (the limit; expected view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1})");
-  CHECK(error_of([&] { bmm::io::parse_directions_csv(wide, "d.csv"); }) ==
+  CHECK(invalid_argument_of([&] { bmm::io::parse_directions_csv(wide, "d.csv"); }) ==
         "d.csv:1: header: more than 4096 columns (the limit; expected x,y,z)");
   CHECK(bmm::io::csv_field_count(wide) == 50'000'001);
 
   // A data line of millions of commas: split no further than one past the header's fields.
   const std::string row = "w,x,y,z\n1,0,0,0" + std::string(10'000'000, ',') + "\n";
-  CHECK(error_of([&] { bmm::io::parse_samples_csv(row, "s.csv"); }) == "s.csv:2: expected 4 fields (w,x,y,z), got 10000004");
+  CHECK(invalid_argument_of([&] { bmm::io::parse_samples_csv(row, "s.csv"); }) == "s.csv:2: expected 4 fields (w,x,y,z), got 10000004");
   const std::string seq = "view,w,x,y,z\n0,1,0,0,0" + std::string(10'000'000, ',') + "\n";
-  CHECK(contains(error_of([&] { bmm::io::parse_rotation_sequence_csv(seq, "r.csv"); }),
+  CHECK(contains(invalid_argument_of([&] { bmm::io::parse_rotation_sequence_csv(seq, "r.csv"); }),
                  "r.csv:2: column 6: unexpected extra field ''"));
 }
 
@@ -280,7 +259,7 @@ TEST_CASE("CSV columns: a view sequence of 4096 columns (D = 4091) is read, 4097
   const bmm::io::ViewSequence s = bmm::io::parse_view_sequence_csv(make(4091), "v.csv");
   CHECK(s.direction_count == 4091);
   CHECK(s.probabilities_of(0)[0] == 1);
-  CHECK(contains(error_of([&] { bmm::io::parse_view_sequence_csv(make(4092), "v.csv"); }),
+  CHECK(contains(invalid_argument_of([&] { bmm::io::parse_view_sequence_csv(make(4092), "v.csv"); }),
                  "v.csv:1: header: more than 4096 columns"));
   ReadLimits limits;
   limits.max_csv_columns = 8000;

@@ -4,6 +4,7 @@
 // forms, or for the view model the angle between R_q d and c — at seeded random orientations.
 #include "bmm/models/measurement_models.hpp"
 
+#include "error_of.hpp"
 #include "test_support.hpp"
 
 #include <doctest/doctest.h>
@@ -42,7 +43,7 @@ double log_F_isotropic(double k) { return std::log(kTwoPiSquared) + k + log_hyp1
 // log F(-a, -a, 0) = log(2 pi^2 (1 - e^-a) / a).
 double log_F_circle(double a) { return std::log(kTwoPiSquared * -std::expm1(-a) / a); }
 
-Quaternion random_quaternion(std::mt19937_64& rng) { return Quaternion::from_wxyz(test::random_unit(rng)); }
+using test::random_rotation;
 
 Eigen::Vector3d random_direction(std::mt19937_64& rng) {
   std::normal_distribution<double> n;
@@ -82,11 +83,11 @@ TEST_CASE("left-noise inversion: the mixture over q equals the noise mixture at 
   const BinghamMixture noise({0.5, 0.3, 0.2}, {Bingham({-40, -12, -3}, test::random_basis(rng)),
                                                Bingham({-200, -5, 0}, test::random_basis(rng)), Bingham::uniform()});
   for (int trial = 0; trial < 5; ++trial) {
-    const Quaternion z = random_quaternion(rng);
+    const Quaternion z = random_rotation(rng);
     const BinghamMixture m = left_noise_likelihood(noise, z);
     REQUIRE(m.size() == 3);
     for (int i = 0; i < 200; ++i) {
-      const Quaternion q = random_quaternion(rng);
+      const Quaternion q = random_rotation(rng);
       CHECK(std::abs(m.log_density(q) - noise.log_density(z * q.conjugate())) < 1e-11);
     }
     // Same concentrations, same normalizers, same weights.
@@ -106,13 +107,13 @@ TEST_CASE("p_G: the likelihood of z = w o q as a function of q, mode at q = z") 
     const GaussianMeasurementModel model(options);
     CHECK(model.component_count() == 2);
     for (int trial = 0; trial < 4; ++trial) {
-      const Quaternion z = random_quaternion(rng);
+      const Quaternion z = random_rotation(rng);
       const BinghamMixture m = model.measurement_mixture(z);
       REQUIRE(m.size() == model.component_count());
       // Eq. 17 by hand at w = z o q*: alpha1 B(w; K, V) + alpha2 / (2 pi^2).
       for (int i = 0; i < 300; ++i) {
         // Half the points near z (where the noise term dominates), half anywhere.
-        const Quaternion q = i % 2 ? random_quaternion(rng)
+        const Quaternion q = i % 2 ? random_rotation(rng)
                                    : axis_angle(random_direction(rng), 0.3 * (i % 7) / 7.0) * z;
         const Quaternion w = z * q.conjugate();
         const double expected =
@@ -134,7 +135,7 @@ TEST_CASE("p_G noise mixture is eq. 17 at q = identity") {
   const GaussianMeasurementModel model;  // defaults: kappa -60, alpha (.95, .05)
   std::mt19937_64 rng(3);
   for (int i = 0; i < 100; ++i) {
-    const Quaternion w = random_quaternion(rng);
+    const Quaternion w = random_rotation(rng);
     const double expected =
         log_sum_exp({std::log(0.95) + log_gaussian_noise(w, -60), std::log(0.05) - std::log(kTwoPiSquared)});
     CHECK(std::abs(model.noise().log_density(w) - expected) < 1e-11);
@@ -192,11 +193,11 @@ TEST_CASE("p_S: the likelihood of z = w o q o s, summed over the group") {
   const SymmetricMeasurementModel model(options);
   CHECK(model.component_count() == 5);
   for (int trial = 0; trial < 5; ++trial) {
-    const Quaternion z = random_quaternion(rng);
+    const Quaternion z = random_rotation(rng);
     const BinghamMixture m = model.measurement_mixture(z);
     REQUIRE(m.size() == 5);
     for (int i = 0; i < 300; ++i) {
-      const Quaternion q = i % 2 ? random_quaternion(rng)
+      const Quaternion q = i % 2 ? random_rotation(rng)
                                  : axis_angle(random_direction(rng), 0.2) * z * options.symmetry_group[i % 4].conjugate();
       std::vector<double> terms;
       for (std::size_t j = 0; j < 4; ++j) {
@@ -213,7 +214,7 @@ TEST_CASE("p_S: the likelihood of z = w o q o s, summed over the group") {
     }
   }
   // A true orientation q seen as z = q o s_k: component k's mode is q itself.
-  const Quaternion q_true = random_quaternion(rng);
+  const Quaternion q_true = random_rotation(rng);
   for (std::size_t k = 0; k < 4; ++k) {
     const BinghamMixture m = model.measurement_mixture(q_true * options.symmetry_group[k]);
     CHECK(angular_distance_deg(m.component(k).mode_quaternion(), q_true) < 1e-6);
@@ -234,7 +235,7 @@ TEST_CASE("p_S with equal symmetric weights is invariant under q -> q o s, s in 
     options.alpha[0] = 0.8;
     options.alpha.push_back(0.1);  // 0.8 + 0.1 + 0.1 = 1
     const SymmetricMeasurementModel unequal(options);
-    const Quaternion z = random_quaternion(rng);
+    const Quaternion z = random_rotation(rng);
     const BinghamMixture me = equal.measurement_mixture(z), mu = unequal.measurement_mixture(z);
     double largest_unequal_change = 0;
     for (int i = 0; i < 100; ++i) {
@@ -281,7 +282,7 @@ TEST_CASE("shortest_arc maps from onto to, is the smallest such rotation, and su
 TEST_CASE("direction_to_camera is minus the camera's z axis in the world") {
   std::mt19937_64 rng(19);
   for (int i = 0; i < 100; ++i) {
-    const Quaternion cam = random_quaternion(rng);
+    const Quaternion cam = random_rotation(rng);
     // Eigen's own quaternion-to-matrix conversion as the independent reference.
     const Eigen::Vector3d expected = -cam.to_eigen().toRotationMatrix().col(2);
     CHECK((direction_to_camera(cam) - expected).norm() < 1e-15);
@@ -298,7 +299,7 @@ TEST_CASE("view component: the great circle of q with R_q d = c, constant at the
   const ViewClassificationModel model(options);
   const double log_F = log_F_circle(27);
   for (int trial = 0; trial < 40; ++trial) {
-    Quaternion cam = random_quaternion(rng);
+    Quaternion cam = random_rotation(rng);
     const std::size_t index = static_cast<std::size_t>(trial) % options.directions.size();
     const Eigen::Vector3d d = options.directions[index];
     // Special cases: the camera placed exactly at c = d and at c = -d.
@@ -329,7 +330,7 @@ TEST_CASE("view component: the great circle of q with R_q d = c, constant at the
     // Everywhere: log B(q) = view_kappa (1 - (R_q d) . c) / 2 - log F (the density depends only on the
     // angle between R_q d and c; derived from q = q0 o r: (q . v4)^2 + (q . v3)^2 = (1 + cos) / 2).
     for (int i = 0; i < 100; ++i) {
-      const Quaternion q = random_quaternion(rng);
+      const Quaternion q = random_rotation(rng);
       CHECK(std::abs(b.log_density(q) - (-27 * (1 - q.rotate(d).dot(c)) / 2 - log_F)) < 1e-12);
     }
   }
@@ -345,7 +346,7 @@ TEST_CASE("view measurement mixture: p(D = d | f) weights, zero probabilities dr
   const double log_F = log_F_circle(120);
   std::uniform_real_distribution<double> u(0, 1);
   for (int trial = 0; trial < 10; ++trial) {
-    const Quaternion cam = random_quaternion(rng);
+    const Quaternion cam = random_rotation(rng);
     const Eigen::Vector3d c = direction_to_camera(cam);
     std::vector<double> p(12);
     double sum = 0;
@@ -354,7 +355,7 @@ TEST_CASE("view measurement mixture: p(D = d | f) weights, zero probabilities dr
     const BinghamMixture m = model.measurement_mixture(cam, p);
     CHECK(m.size() == 8);  // the four zero-probability directions are left out
     for (int i = 0; i < 200; ++i) {
-      const Quaternion q = random_quaternion(rng);
+      const Quaternion q = random_rotation(rng);
       std::vector<double> terms;
       for (std::size_t d = 0; d < 12; ++d)
         if (p[d] > 0) terms.push_back(std::log(p[d]) - 120 * (1 - q.rotate(options.directions[d]).dot(c)) / 2 - log_F);
@@ -364,7 +365,7 @@ TEST_CASE("view measurement mixture: p(D = d | f) weights, zero probabilities dr
   // Conventions end to end: an object at q_true seen from its training direction d (camera placed on
   // R_true d, looking back at the object) gives a one-hot measurement whose density peaks at q_true.
   for (int trial = 0; trial < 12; ++trial) {
-    const Quaternion q_true = random_quaternion(rng);
+    const Quaternion q_true = random_rotation(rng);
     const std::size_t index = static_cast<std::size_t>(trial);
     const Eigen::Vector3d c = q_true.rotate(options.directions[index]);
     const Quaternion cam = shortest_arc(Eigen::Vector3d::UnitZ(), -c) * axis_angle(Eigen::Vector3d::UnitZ(), u(rng) * 6);
@@ -387,13 +388,8 @@ TEST_CASE("probabilities within the tolerance are renormalized") {
 }
 
 TEST_CASE("bad options and measurements throw std::invalid_argument naming the problem") {
-  const auto message = [](auto&& f) -> std::string {
-    try {
-      f();
-    } catch (const std::invalid_argument& e) {
-      return e.what();
-    }
-    return "(no exception)";
+  const auto message = [](auto&& f, std::source_location where = std::source_location::current()) {
+    return test::invalid_argument_of(f, where);
   };
   const auto contains = [](const std::string& text, const char* word) {
     CHECK_MESSAGE(text.find(word) != std::string::npos, "'" << std::string(word) << "' not in: " << text);

@@ -3,6 +3,9 @@
 // malformed input an io::Error whose message names the source, the line and the column.
 #include "bmm/io/sequence.hpp"
 
+#include "error_of.hpp"
+#include "temp_dir.hpp"
+
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -22,53 +25,15 @@ using namespace bmm::io;
 
 namespace {
 
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    FAIL_CHECK("threw a std::exception that is not a bmm::io::Error: " << e.what());
-    return e.what();
-  }
-  FAIL_CHECK("no exception");
-  return {};
-}
-
-template <class F>
-std::string invalid_argument_of(F&& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  FAIL_CHECK("no exception");
-  return {};
-}
-
-void check_contains(const std::string& message, std::initializer_list<const char*> words) {
-  for (const char* word : words)
-    CHECK_MESSAGE(message.find(word) != std::string::npos, "'" << std::string(word) << "' not in: " << message);
-}
+using bmm::test::check_contains;
+using bmm::test::error_of;
+using bmm::test::invalid_argument_of;
+using bmm::test::TempDir;
 
 Quaternion random_quaternion(std::mt19937_64& rng) {
   std::normal_distribution<double> n;
   return Quaternion{n(rng), n(rng), n(rng), n(rng)}.normalized();
 }
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "bmm-test-sequence-XXXXXX").string();
-    REQUIRE(mkdtemp(tmpl.data()) != nullptr);
-    path = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 bool same_bits(const Quaternion& a, const Quaternion& b) {
@@ -195,7 +160,7 @@ TEST_CASE("accepted variations: spaces, CRLF, byte-order mark, trailing blank li
 
 TEST_CASE("malformed rotation sequences: file, line and column of the first problem") {
   const auto parse = [](const std::string& text) {
-    return error_of([&] { parse_rotation_sequence_csv(text, "seq.csv"); });
+    return error_of<Error>([&] { parse_rotation_sequence_csv(text, "seq.csv"); });
   };
   const std::string h = "view,w,x,y,z\n";
   check_contains(parse(""), {"seq.csv: empty file", "view,w,x,y,z"});
@@ -230,7 +195,7 @@ TEST_CASE("malformed rotation sequences: file, line and column of the first prob
 
 TEST_CASE("malformed view-classification sequences: file, line and column") {
   const auto parse = [](const std::string& text) {
-    return error_of([&] { parse_view_sequence_csv(text, "views.csv"); });
+    return error_of<Error>([&] { parse_view_sequence_csv(text, "views.csv"); });
   };
   const std::string h = "view,cam_w,cam_x,cam_y,cam_z,p_0,p_1,p_2\n";
   check_contains(parse(""), {"views.csv: empty file", "view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1}"});
@@ -263,7 +228,7 @@ TEST_CASE("malformed view-classification sequences: file, line and column") {
 }
 
 TEST_CASE("malformed direction files: file, line and column") {
-  const auto parse = [](const std::string& text) { return error_of([&] { parse_directions_csv(text, "dirs.csv"); }); };
+  const auto parse = [](const std::string& text) { return error_of<Error>([&] { parse_directions_csv(text, "dirs.csv"); }); };
   check_contains(parse(""), {"dirs.csv: empty file", "x,y,z"});
   check_contains(parse("x,y\n"), {"dirs.csv:1: header: missing column \"z\""});
   check_contains(parse("x,z,y\n"), {"dirs.csv:1: header: column 2 is 'z'; expected \"y\""});
@@ -280,9 +245,9 @@ TEST_CASE("file readers name the path") {
   TempDir dir;
   const fs::path bad = dir.path / "bad.csv";
   std::ofstream(bad) << "view,w,x,y,z\n1,1,0,0,0\n2,2,0,0,0\n";
-  check_contains(error_of([&] { read_rotation_sequence_csv(bad); }), {(bad.string() + ":3: columns").c_str()});
-  check_contains(error_of([&] { read_view_sequence_csv(bad); }), {(bad.string() + ":1: header: column 2 is 'w'").c_str()});
-  check_contains(error_of([&] { read_directions_csv(dir.path / "missing.csv"); }), {"missing.csv: cannot open"});
+  check_contains(error_of<Error>([&] { read_rotation_sequence_csv(bad); }), {(bad.string() + ":3: columns").c_str()});
+  check_contains(error_of<Error>([&] { read_view_sequence_csv(bad); }), {(bad.string() + ":1: header: column 2 is 'w'").c_str()});
+  check_contains(error_of<Error>([&] { read_directions_csv(dir.path / "missing.csv"); }), {"missing.csv: cannot open"});
 }
 
 TEST_CASE("writers refuse what the readers would reject, naming the row") {

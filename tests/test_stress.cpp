@@ -9,6 +9,7 @@
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/models/synthetic.hpp"
+#include "skip.hpp"
 
 #include <doctest/doctest.h>
 
@@ -97,6 +98,7 @@ void check_same(const BinghamMixture& a, const BinghamMixture& b) {
 }  // namespace
 
 TEST_CASE("stress: long SMC and M+R runs with the 28-component view model stay finite, bounded, flat and deterministic") {
+  if (rss_mib() <= 0) BMM_SKIP("no VmRSS in /proc/self/status to check that memory stays flat");
   const std::size_t steps = from_environment("BMM_STRESS_STEPS", 1000);
   const std::size_t particles = from_environment("BMM_STRESS_PARTICLES", 20000);
   ViewExperimentOptions vo = paper_view_options(ViewObject::bunny);

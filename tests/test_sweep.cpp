@@ -7,6 +7,8 @@
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/models/synthetic.hpp"
 
+#include "error_of.hpp"
+
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -47,14 +49,7 @@ SweepOptions small_options() {
   return o;
 }
 
-std::string error_of(auto&& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using bmm::test::invalid_argument_of;
 
 }  // namespace
 
@@ -119,7 +114,7 @@ TEST_CASE("read_sweep_config: every field optional, unknown fields and bad value
   CHECK(!o.map.refine);
   CHECK(o.histogram.rotations == 777);
 
-  const auto bad = [](const char* json) { return error_of([&] { read_sweep_config(json, "grid.json", table1_grid()); }); };
+  const auto bad = [](const char* json) { return invalid_argument_of([&] { read_sweep_config(json, "grid.json", table1_grid()); }); };
   CHECK(bad(R"({"kapa": [-1]})").find("grid.json: field \"kapa\": unknown field") == 0);
   CHECK(bad(R"({"kappa": -60})").find("field \"kappa\": expected an array") != std::string::npos);
   CHECK(bad(R"({"kappa": [5]})").find("field \"kappa\"") != std::string::npos);

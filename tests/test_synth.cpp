@@ -13,6 +13,8 @@
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/models/synthetic.hpp"
 
+#include "error_of.hpp"
+#include "temp_dir.hpp"
 #include "test_support.hpp"
 
 #include <doctest/doctest.h>
@@ -37,35 +39,9 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kDeg = kPi / 180;
 
-void check_contains(const std::string& message, std::initializer_list<const char*> words) {
-  for (const char* word : words)
-    CHECK_MESSAGE(message.find(word) != std::string::npos, "'" << word << "' not in: " << message);
-}
-
-template <class F>
-std::string invalid_argument_of(F&& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  FAIL_CHECK("no std::invalid_argument");
-  return {};
-}
-
-// A fresh directory, removed with everything in it at scope exit.
-struct TempDir {
-  std::filesystem::path path;
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "bmm-test-synth-XXXXXX").string();
-    REQUIRE(mkdtemp(tmpl.data()) != nullptr);
-    path = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-};
+using bmm::test::check_contains;
+using bmm::test::invalid_argument_of;
+using bmm::test::TempDir;
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 bool same_bits(const Quaternion& a, const Quaternion& b) {
@@ -611,17 +587,10 @@ BinghamMixture random_mixture(std::mt19937_64& rng, std::size_t n) {
   return BinghamMixture::from_unnormalized(w, c);
 }
 
-std::string io_error_of(const std::string& text) {
-  try {
-    io::parse_mixture_json(text, "M.json");
-  } catch (const io::Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    FAIL_CHECK("not an io::Error: " << e.what());
-    return e.what();
-  }
-  FAIL_CHECK("no exception for: " << text);
-  return {};
+// The io::Error of parsing `text` as mixture JSON; a failed check at the caller's line if there is none.
+std::string io_error_of(const std::string& text, std::source_location where = std::source_location::current()) {
+  INFO("parsing: " << text);
+  return bmm::test::error_of<io::Error>([&] { io::parse_mixture_json(text, "M.json"); }, where);
 }
 
 }  // namespace
