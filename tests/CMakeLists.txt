@@ -26,3 +26,4 @@ foreach(source ${test_sources})
   # A test case that cannot run here (BMM_SKIP) exits with 77: CTest reports it as skipped, not passed.
   doctest_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 endforeach()
+add_subdirectory(snippets)  # the docs' C++ snippets, compiled and run
