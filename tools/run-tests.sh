@@ -27,7 +27,7 @@ rm -rf "$prefix" build/consumer
 cmake --install build/release --prefix "$prefix"
 cmake -S tests/consumer -B build/consumer -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$prefix"
 cmake --build build/consumer
-./build/consumer/consumer
+./build/consumer/consumer docs/cli-examples/dirs6.csv docs/cli-examples/views.csv  # README.md shows this program
 stage_done "install and consumer"
 
 if [ "$sanitizers" = 1 ]; then

@@ -1,50 +1,52 @@
-// Builds against the installed package only; exits non-zero if the library misbehaves.
+// A control loop as robot code embeds bmm, built against the installed package: both filters over a
+// recorded view-classification sequence, one camera frame per row, the MAP estimate after each frame.
+// Usage: consumer DIRECTIONS.csv VIEWS.csv (e.g. docs/cli-examples/dirs6.csv and views.csv, formats in
+// docs/formats.md). Exits 1 if the two filters' final estimates are more than 2 degrees apart.
 #include <bmm/engine/filters.hpp>
-#include <bmm/kernels/normalizer.hpp>
-#include <bmm/models/bingham.hpp>
-#include <bmm/models/fit.hpp>
+#include <bmm/io/sequence.hpp>
 #include <bmm/models/map_estimate.hpp>
 #include <bmm/models/measurement_models.hpp>
-#include <bmm/models/sampling.hpp>
 
-#include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <cstdio>
-#include <numbers>
+#include <exception>
 
-int main() {
-  const double two_pi2 = 2 * std::numbers::pi * std::numbers::pi;
-  const double a = 120;
-  // F(-a, -a, 0) = 2 pi^2 (1 - e^-a) / a.
-  const double F = std::exp(bmm::log_normalizer({-a, -a, 0}));
-  const double expected = two_pi2 * -std::expm1(-a) / a;
-  const double rel = std::abs(F / expected - 1);
-
-  const bmm::Bingham b({-200, -50, -10}, Eigen::Matrix4d::Identity());
-  const bmm::QuaternionArray<double> s = bmm::sample(b, 20000, 7);
-  const bmm::Bingham f = bmm::fit_bingham(s.view());
-  const double k1_err = std::abs(f.kappa()[0] / b.kappa()[0] - 1);
-
-  // A control loop as README.md shows it: filters built once, measurement mixtures made in place.
-  const bmm::Quaternion truth = bmm::Quaternion(0.8, 0.2, -0.4, 0.4).normalized();
-  const bmm::GaussianMeasurementModel model;  // p_G, kappa -60, alpha (0.95, 0.05)
-  bmm::SmcOptions so;
-  so.particles = 20000;
-  so.threads = 2;
-  bmm::SmcFilter smc(so);
-  bmm::MultiplyReduceFilter mr;  // N_max 10, Runnalls reduction, exact product weights
-  bmm::BinghamMixture z;
-  const bmm::QuaternionArray<double> noise = bmm::sample(bmm::gaussian_noise(-1200), 5, 11);
-  for (std::size_t t = 0; t < noise.size(); ++t) {
-    model.measurement_mixture((noise[t] * truth).normalized(), z);
-    smc.step(z);
-    mr.step(z);
+int main(int argc, char** argv) {
+  if (argc != 3) {
+    std::fprintf(stderr, "usage: consumer DIRECTIONS.csv VIEWS.csv\n");
+    return 2;
   }
-  bmm::MapEstimator map;
-  const double smc_err = bmm::angular_distance_deg(map.estimate(smc.posterior(), 1).mode, truth);
-  const double mr_err = bmm::angular_distance_deg(map.estimate(mr.posterior(), 1).mode, truth);
+  try {
+    // The object's training directions (object frame, e.g. the paper's 28 views) and the recorded
+    // frames: per frame the camera orientation and the classifier's probabilities of the directions.
+    bmm::ViewModelOptions vo;
+    vo.directions = bmm::io::read_directions_csv(argv[1]);
+    const bmm::ViewClassificationModel model(vo);  // view classification, free rotation about each axis
+    const bmm::io::ViewSequence frames = bmm::io::read_view_sequence_csv(argv[2]);
 
-  std::printf("consumer: F(-120,-120,0) relative error %.2e; fit k1 %.2f (true %.0f); MAP error after 5 views: "
-              "SMC %.2f deg, M+R %.2f deg\n",
-              rel, f.kappa()[0], b.kappa()[0], smc_err, mr_err);
-  return (rel < 1e-12 && k1_err < 0.1 && smc_err < 5 && mr_err < 5) ? 0 : 1;
+    bmm::SmcOptions o;             // 100k particles, systematic resampling, sample-consensus fit, exact sampler
+    o.threads = 2;                 // its own oneTBB arena; or o.arena = &host_arena to share the host's
+    bmm::SmcFilter smc(o);         // validates the options and allocates every buffer, once
+    bmm::MultiplyReduceFilter mr;  // N_max 10, Runnalls reduction, exact product weights
+    bmm::BinghamMixture z;         // the measurement mixture, rebuilt in place each frame
+    bmm::MapEstimator map;         // 50k samples + refinement, buffers reused
+
+    bmm::Quaternion q_smc, q_mr;
+    for (std::size_t t = 0; t < frames.size(); ++t) {  // one camera frame
+      model.measurement_mixture(frames.cameras[t], frames.probabilities_of(t), z);
+      const bmm::StepSummary& s = smc.step(z);  // s.seconds, per-stage times, ESS, threads used
+      mr.step(z);
+      const std::uint64_t frame_seed = frames.views[t];  // any seed; the same seed, the same estimate
+      q_smc = map.estimate(smc.posterior(), frame_seed).mode;
+      q_mr = map.estimate(mr.posterior(), frame_seed).mode;
+      std::printf("frame %llu: SMC (%.4f, %.4f, %.4f, %.4f) ESS %.0f, M+R (%.4f, %.4f, %.4f, %.4f)\n",
+                  static_cast<unsigned long long>(frames.views[t]), q_smc.w, q_smc.x, q_smc.y, q_smc.z,
+                  s.effective_sample_size, q_mr.w, q_mr.x, q_mr.y, q_mr.z);
+    }
+    return bmm::angular_distance_deg(q_smc, q_mr) <= 2 ? 0 : 1;
+  } catch (const std::exception& e) {  // a file that cannot be read, or bad input (what and where)
+    std::fprintf(stderr, "consumer: error: %s\n", e.what());
+    return 2;
+  }
 }
