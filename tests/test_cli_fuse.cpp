@@ -13,6 +13,7 @@
 #include "bmm/kernels/quaternion.hpp"
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/models/sampling.hpp"
+#include "skip.hpp"
 #include "test_support.hpp"
 
 #include "cli_process.hpp"
@@ -322,6 +323,7 @@ TEST_CASE("fuse views: one view leaves a circle, two non-parallel views fix the 
 }
 
 TEST_CASE("fuse: the same output on 1 and on 2 threads") {
+  if (bmm::test::allowed_threads() < 2) BMM_SKIP("this process may use only 1 thread: 2 threads would run as 1");
   TempDir dir;
   const bmm::Quaternion truth = truth_orientation();
   const std::string path = dir.file("seq.csv");

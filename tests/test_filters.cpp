@@ -195,7 +195,7 @@ TEST_CASE("M+R with p_S on a flipped sequence: exact product weights keep the tr
 }
 
 TEST_CASE("same seed, same SMC posterior on 1 and 2 threads") {
-  if (test::allowed_threads() < 2) BMM_SKIP("this process may use only 1 thread, 2 are compared with 1");
+  if (test::allowed_threads() < 2) BMM_SKIP("this process may use only 1 thread: 2 threads would run as 1");
   const GaussianMeasurementModel model;
   const BinghamMixture l1 = model.measurement_mixture(Quaternion(0.5, 0.5, 0.5, 0.5));
   const BinghamMixture l2 = model.measurement_mixture(Quaternion(0.5, 0.5, 0.5, -0.5).normalized());

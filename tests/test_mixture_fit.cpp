@@ -13,6 +13,7 @@
 #include "bmm/engine/mixture_fit.hpp"
 #include "bmm/models/sampling.hpp"
 
+#include "skip.hpp"
 #include "test_support.hpp"
 
 #include <doctest/doctest.h>
@@ -344,6 +345,7 @@ TEST_CASE("weighted samples equal repeated samples") {
 }
 
 TEST_CASE("the same seed gives the same mixture on 1 and 2 threads") {
+  if (bmm::test::allowed_threads() < 2) BMM_SKIP("this process may use only 1 thread: 2 threads would run as 1");
   const Drawn d = draw_mixture({0.5, 0.3, 0.2}, {kA, kB, kC}, 0.1, 40000, 400);
   std::vector<double> weights(40000);
   std::mt19937_64 rng(3);

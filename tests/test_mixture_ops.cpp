@@ -5,6 +5,7 @@
 #include "bmm/models/mixture_product.hpp"
 #include "bmm/models/mixture_sampling.hpp"
 
+#include "skip.hpp"
 #include "test_support.hpp"
 
 #include <doctest/doctest.h>
@@ -380,6 +381,7 @@ TEST_CASE("MAP is the same on 1 and 2 threads and reuses its buffers") {
 }
 
 TEST_CASE("product mixture: 1 and 2 threads give the same components and weights") {
+  if (bmm::test::allowed_threads() < 2) BMM_SKIP("this process may use only 1 thread: 2 threads would run as 1");
   std::mt19937_64 rng(8701);
   const BinghamMixture a = three_components(rng), b = three_components(rng);
   BinghamMixture p1, p2;

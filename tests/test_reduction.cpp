@@ -9,6 +9,7 @@
 #include "bmm/models/mixture_sampling.hpp"
 #include "bmm/models/synthetic.hpp"
 
+#include "skip.hpp"
 #include "test_support.hpp"
 
 #include <doctest/doctest.h>
@@ -467,6 +468,7 @@ TEST_CASE("pruning keeps the heaviest, renormalizes, and bounds KL(output || inp
 }
 
 TEST_CASE("the same mixture reduces to the same result on 1 and 2 threads") {
+  if (bmm::test::allowed_threads() < 2) BMM_SKIP("this process may use only 1 thread: 2 threads would run as 1");
   std::mt19937_64 rng(123);
   const BinghamMixture input = random_mixture(60, rng, -900, -27);
   RunnallsReducer a, b;

@@ -1,9 +1,12 @@
 #pragma once
 // The message of the exception a piece of code throws, for checks of error texts. Code that throws
-// nothing (or an exception of another type) fails the test at the caller's line, and the returned text
-// is a sentinel that no expected message contains, so a check on it cannot pass by accident.
+// nothing fails the test at the caller's line and gets a sentinel that no expected message contains;
+// code that throws an exception of another type fails it too.
 #include <doctest/doctest.h>
 
+#include <cxxabi.h>
+
+#include <cstdlib>
 #include <exception>
 #include <initializer_list>
 #include <source_location>
@@ -13,6 +16,16 @@
 #include <utility>
 
 namespace bmm::test {
+
+/// The readable name of type T ("bmm::io::Error"), for messages.
+template <class T>
+std::string type_name() {
+  int status = 0;
+  char* name = abi::__cxa_demangle(typeid(T).name(), nullptr, nullptr, &status);
+  std::string text = status == 0 && name != nullptr ? name : typeid(T).name();
+  std::free(name);
+  return text;
+}
 
 /// What error_of returns when `f` throws nothing.
 inline constexpr const char* kNothingThrown = "<error_of: nothing was thrown>";
@@ -28,11 +41,11 @@ std::string error_of(F&& f, std::source_location where = std::source_location::c
     return e.what();
   } catch (const std::exception& e) {
     ADD_FAIL_CHECK_AT(where.file_name(), static_cast<int>(where.line()),
-                      "expected a " << typeid(Expected).name() << ", got a " << typeid(e).name() << ": " << e.what());
+                      "expected a " << type_name<Expected>() << ", got another std::exception: " << std::string(e.what()));
     return e.what();
   }
   ADD_FAIL_CHECK_AT(where.file_name(), static_cast<int>(where.line()),
-                    "expected a " << typeid(Expected).name() << ", nothing was thrown");
+                    "expected a " << type_name<Expected>() << ", nothing was thrown");
   return kNothingThrown;
 }
 
@@ -45,7 +58,7 @@ std::string invalid_argument_of(F&& f, std::source_location where = std::source_
 /// Checks that `message` contains every one of `words`, naming the missing ones.
 inline void check_contains(const std::string& message, std::initializer_list<const char*> words) {
   for (const char* word : words)
-    CHECK_MESSAGE(message.find(word) != std::string::npos, "'" << word << "' not in: " << message);
+    CHECK_MESSAGE(message.find(word) != std::string::npos, "'" << std::string(word) << "' not in: " << message);
 }
 
 }  // namespace bmm::test
