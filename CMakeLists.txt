@@ -26,41 +26,72 @@ find_package(xsimd REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_path(PCG_INCLUDE_DIR pcg_random.hpp REQUIRED)  # libpcg-cpp-dev is header-only, no CMake package
 
-# One library, layered by folder: kernels <- models <- io <- engine (see docs/architecture.md).
-add_library(bmm)
-add_library(bmm::bmm ALIAS bmm)
-set_target_properties(bmm PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME bmm)
-foreach(layer kernels models io engine)
-  if(NOT EXISTS ${PROJECT_SOURCE_DIR}/${layer}/include)
-    continue()  # a layer with no code yet
-  endif()
-  file(GLOB layer_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${layer}/src/*.cpp)
-  target_sources(bmm PRIVATE ${layer_sources})
-  target_include_directories(bmm PUBLIC
-    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/${layer}/include>
-    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-  target_include_directories(bmm PRIVATE ${PROJECT_SOURCE_DIR}/${layer}/src)
-  install(DIRECTORY ${layer}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-endforeach()
-target_compile_features(bmm PUBLIC cxx_std_20)
-# Public headers use Eigen and the standard library only; SIMD, RNG and JSON stay private.
-target_link_libraries(bmm
-  PUBLIC Eigen3::Eigen TBB::tbb
-  PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
-# Debian's xsimd target drags in an `xtl` link item that no package provides: use its headers only.
-target_include_directories(bmm SYSTEM PRIVATE $<BUILD_INTERFACE:${PCG_INCLUDE_DIR}> $<BUILD_INTERFACE:${xsimd_INCLUDE_DIRS}>)
-# The library is built with -march=native, its users usually are not. Eigen's alignment of fixed-size
-# members (Bingham holds a Matrix4d) would then differ between the two sides and change class layouts;
-# capping it at 16 bytes (the x86-64 baseline) everywhere keeps the ABI independent of SIMD flags.
-target_compile_definitions(bmm PUBLIC EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
-target_compile_options(bmm PRIVATE -Wall -Wextra -Wpedantic
-  # GCC 12 reports false positives inside Eigen's AVX-512 packet code.
-  "$<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized;-Wno-uninitialized>")
-if(BMM_NATIVE)
-  target_compile_options(bmm PRIVATE -march=native)
-endif()
+# The library in layers, one target each, a layer linking only the layers below it (docs/architecture.md):
+#   kernels <- models <- io, models <- engine; engine + io <- experiments (tools/experiments).
+# bmm::bmm is the estimator (kernels, models, io, engine); the experiment machinery (sweeps, synthetic
+# data, EGI plot data) is bmm::experiments, linked separately. A layer's src/ is on its own include path
+# only; what several layers share privately is a build-tree-only INTERFACE target:
+#   bmm_internal     kernels/internal: number formatting, the PCG stream, SIMD block and RNG helpers
+#   bmm_io_internal  io/internal: printable error text and JSON parse-error messages
+add_library(bmm_internal INTERFACE)
+target_include_directories(bmm_internal INTERFACE ${PROJECT_SOURCE_DIR}/kernels/internal)
+target_include_directories(bmm_internal SYSTEM INTERFACE ${PCG_INCLUDE_DIR} ${xsimd_INCLUDE_DIRS})
+add_library(bmm_io_internal INTERFACE)
+target_include_directories(bmm_io_internal INTERFACE ${PROJECT_SOURCE_DIR}/io/internal)
+target_link_libraries(bmm_io_internal INTERFACE nlohmann_json::nlohmann_json)
 
-install(TARGETS bmm EXPORT bmmTargets
+# bmm_add_layer(NAME DIR): target bmm_NAME (alias and exported name bmm::NAME) from DIR/src/*.cpp, public
+# headers DIR/include, private headers DIR/src.
+function(bmm_add_layer name dir)
+  set(target bmm_${name})
+  add_library(${target})
+  add_library(bmm::${name} ALIAS ${target})
+  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME ${name})
+  file(GLOB layer_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${dir}/src/*.cpp)
+  target_sources(${target} PRIVATE ${layer_sources})
+  target_include_directories(${target} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/${dir}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/${dir}/src)
+  install(DIRECTORY ${dir}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  target_compile_features(${target} PUBLIC cxx_std_20)
+  # Public headers use Eigen and the standard library only; SIMD, RNG and JSON stay private.
+  target_link_libraries(${target}
+    PUBLIC Eigen3::Eigen TBB::tbb
+    PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+  # Debian's xsimd target drags in an `xtl` link item that no package provides: use its headers only.
+  target_include_directories(${target} SYSTEM PRIVATE $<BUILD_INTERFACE:${PCG_INCLUDE_DIR}> $<BUILD_INTERFACE:${xsimd_INCLUDE_DIRS}>)
+  # The library is built with -march=native, its users usually are not. Eigen's alignment of fixed-size
+  # members (Bingham holds a Matrix4d) would then differ between the two sides and change class layouts;
+  # capping it at 16 bytes (the x86-64 baseline) everywhere keeps the ABI independent of SIMD flags.
+  target_compile_definitions(${target} PUBLIC EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic
+    # GCC 12 reports false positives inside Eigen's AVX-512 packet code.
+    "$<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized;-Wno-uninitialized>")
+  if(BMM_NATIVE)
+    target_compile_options(${target} PRIVATE -march=native)
+  endif()
+endfunction()
+
+bmm_add_layer(kernels kernels)
+target_link_libraries(bmm_kernels PRIVATE $<BUILD_INTERFACE:bmm_internal>)
+bmm_add_layer(models models)
+target_link_libraries(bmm_models PUBLIC bmm_kernels PRIVATE $<BUILD_INTERFACE:bmm_internal>)
+bmm_add_layer(io io)
+target_link_libraries(bmm_io PUBLIC bmm_models PRIVATE $<BUILD_INTERFACE:bmm_internal> $<BUILD_INTERFACE:bmm_io_internal>)
+bmm_add_layer(engine engine)
+target_link_libraries(bmm_engine PUBLIC bmm_models PRIVATE $<BUILD_INTERFACE:bmm_internal>)
+bmm_add_layer(experiments tools/experiments)
+target_link_libraries(bmm_experiments PUBLIC bmm_engine bmm_io
+  PRIVATE $<BUILD_INTERFACE:bmm_internal> $<BUILD_INTERFACE:bmm_io_internal>)
+
+# The umbrella of find_package(bmm) users: the estimator's four layers.
+add_library(bmm INTERFACE)
+add_library(bmm::bmm ALIAS bmm)
+set_target_properties(bmm PROPERTIES EXPORT_NAME bmm)
+target_link_libraries(bmm INTERFACE bmm_kernels bmm_models bmm_io bmm_engine)
+
+install(TARGETS bmm bmm_kernels bmm_models bmm_io bmm_engine bmm_experiments EXPORT bmmTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
@@ -74,6 +105,13 @@ install(FILES ${PROJECT_BINARY_DIR}/bmmConfig.cmake ${PROJECT_BINARY_DIR}/bmmCon
 
 if(BMM_BUILD_TOOLS)
   add_subdirectory(tools)
+endif()
+if(BMM_BUILD_TESTS OR BMM_BUILD_BENCH)
+  # What tests and bench may see beyond the public headers: the shared private headers and the
+  # header-only test support of tests/ (counting_allocator.hpp). Build tree only.
+  add_library(bmm_test_internal INTERFACE)
+  target_include_directories(bmm_test_internal INTERFACE ${PROJECT_SOURCE_DIR}/tests)
+  target_link_libraries(bmm_test_internal INTERFACE bmm_internal)
 endif()
 if(BMM_BUILD_TESTS)
   enable_testing()

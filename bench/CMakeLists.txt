@@ -4,9 +4,8 @@ file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cp
 foreach(source ${bench_sources})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE bmm::bmm benchmark::benchmark_main)
-  target_include_directories(${name} SYSTEM PRIVATE ${PCG_INCLUDE_DIR} ${xsimd_INCLUDE_DIRS})
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/kernels/src ${PROJECT_SOURCE_DIR}/models/src)
+  # bmm_test_internal: the shared private headers (random_stream.hpp) and tests/counting_allocator.hpp.
+  target_link_libraries(${name} PRIVATE bmm::bmm bmm_test_internal benchmark::benchmark_main)
   if(BMM_NATIVE)
     target_compile_options(${name} PRIVATE -march=native)
   endif()

@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "../tests/counting_allocator.hpp"  // counts every operator new and malloc of this program
+#include "counting_allocator.hpp"  // counts every operator new and malloc of this program
 
 namespace {
 

@@ -16,9 +16,8 @@ foreach(source ${test_sources})
   if(name MATCHES "^test_cli")
     add_dependencies(${name} bmm_cli)
   endif()
-  target_link_libraries(${name} PRIVATE bmm::bmm bmm_test_main doctest::doctest
+  target_link_libraries(${name} PRIVATE bmm::bmm bmm::experiments bmm_test_internal bmm_test_main doctest::doctest
                         nlohmann_json::nlohmann_json)
-  target_include_directories(${name} SYSTEM PRIVATE ${PCG_INCLUDE_DIR})
   target_compile_definitions(${name} PRIVATE
     BMM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     BMM_CLI_PATH="$<$<TARGET_EXISTS:bmm_cli>:$<TARGET_FILE:bmm_cli>>")

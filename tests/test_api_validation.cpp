@@ -3,14 +3,14 @@
 // unchecked return (a non-finite result is fine) instead of crashing, recursing or looping. Before
 // the fix a NaN in shortest_arc recursed until the stack overflowed.
 #include "bmm/engine/baselines.hpp"
-#include "bmm/engine/sweep.hpp"
+#include "bmm/experiments/sweep.hpp"
 #include "bmm/kernels/quaternion.hpp"
 #include "bmm/models/bingham.hpp"
-#include "bmm/models/egi.hpp"
+#include "bmm/experiments/egi.hpp"
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/models/mixture.hpp"
-#include "bmm/models/synthetic.hpp"
+#include "bmm/experiments/synthetic.hpp"
 
 #include <doctest/doctest.h>
 

@@ -8,12 +8,12 @@
 #include "cli_process.hpp"
 
 #include "bmm/engine/filters.hpp"
-#include "bmm/engine/sweep.hpp"
-#include "bmm/models/egi.hpp"
+#include "bmm/experiments/sweep.hpp"
+#include "bmm/experiments/egi.hpp"
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/models/sampling.hpp"
-#include "bmm/models/synthetic.hpp"
+#include "bmm/experiments/synthetic.hpp"
 
 #include <oneapi/tbb/global_control.h>
 

@@ -5,7 +5,7 @@
 #include "cli_process.hpp"
 
 #include "bmm/engine/filters.hpp"
-#include "bmm/engine/sweep.hpp"
+#include "bmm/experiments/sweep.hpp"
 #include "bmm/io/sequence.hpp"
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"

@@ -7,7 +7,7 @@
 #include "bmm/io/sequence.hpp"
 #include "bmm/kernels/quaternion.hpp"
 #include "bmm/models/measurement_models.hpp"
-#include "bmm/models/synthetic.hpp"
+#include "bmm/experiments/synthetic.hpp"
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>

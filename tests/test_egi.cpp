@@ -1,7 +1,7 @@
-// EGI histograms (bmm/models/egi.hpp): the equal-area grid, normalization, the uniform distribution
+// EGI histograms (bmm/experiments/egi.hpp): the equal-area grid, normalization, the uniform distribution
 // against its analytic density 1/(4 pi), the peak of a concentrated Bingham at R(mode) p, and a
 // general Bingham against an independent importance-sampling estimate of every bin's probability.
-#include "bmm/models/egi.hpp"
+#include "bmm/experiments/egi.hpp"
 
 #include "test_support.hpp"
 

@@ -5,7 +5,7 @@
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/models/sampling.hpp"
-#include "bmm/models/synthetic.hpp"
+#include "bmm/experiments/synthetic.hpp"
 #include "test_support.hpp"
 
 #include <doctest/doctest.h>
@@ -325,9 +325,9 @@ TEST_CASE("float32 weighting costs no accuracy: its effect on MAP errors is belo
 }
 
 TEST_CASE("view-classification sequences (synthetic bunny): MAP error over the last ten views of the paper's order") {
-  // Three seeded bunny sequences of 20 views (bmm/models/synthetic.hpp: 28 training views, a calibrated
+  // Three seeded bunny sequences of 20 views (bmm/experiments/synthetic.hpp: 28 training views, a calibrated
   // classifier), the view model with the paper's view kappa -27. The paper reports 4.74 degrees on average
-  // for its bunny (sec. III-B); the synthetic bunny is a little easier (models/synthetic.hpp), so both filters must
+  // for its bunny (sec. III-B); the synthetic bunny is a little easier (experiments/synthetic.hpp), so both filters must
   // stay well below 1.5x that.
   ViewExperimentOptions vo = paper_view_options(ViewObject::bunny);
   vo.sequences = 3;

@@ -1,7 +1,7 @@
 // Regression tests for what the fuzzers (tests/fuzz) and the CLI bad-input matrix
 // (test_cli_bad_input.cpp) found; docs/RELIABILITY.md lists each finding and its fix. Every input
 // here also lives in the fuzz seed corpus, so the fuzz build replays it too.
-#include "bmm/engine/sweep.hpp"
+#include "bmm/experiments/sweep.hpp"
 #include "bmm/io/bingham_json.hpp"
 #include "bmm/io/mixture_json.hpp"
 #include "bmm/io/samples_csv.hpp"

@@ -7,7 +7,7 @@
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/models/mixture_product.hpp"
 #include "bmm/models/mixture_sampling.hpp"
-#include "bmm/models/synthetic.hpp"
+#include "bmm/experiments/synthetic.hpp"
 
 #include "test_support.hpp"
 

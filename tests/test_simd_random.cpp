@@ -1,4 +1,4 @@
-// The SIMD random streams of kernels/src/simd_random.hpp (private header, included directly).
+// The SIMD random streams of kernels/internal/simd_random.hpp (a private header, through bmm_test_internal).
 //
 // This program is compiled without -march=native, so it checks the header at the baseline
 // architecture (SSE2: 2 lanes per register, xsimd's portable 64-bit multiply and per-lane shifts).
@@ -8,7 +8,7 @@
 // References: pcg-cpp's pcg32 (bit-for-bit), the scalar double form of every transform on the
 // same bits (std::log, std::sqrt, std::sin, std::cos), and the known laws of U(0, 1), N(0, 1) and
 // of a coordinate of a uniform point of S^3. Every generator is seeded; critical values stated.
-#include "../kernels/src/simd_random.hpp"
+#include "simd_random.hpp"
 
 #include <doctest/doctest.h>
 #include <pcg_random.hpp>

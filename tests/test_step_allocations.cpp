@@ -4,7 +4,7 @@
 // Set BMM_ALLOCATION_TRACE=1 to print a backtrace of every counted allocation (for finding one).
 #include "bmm/engine/filters.hpp"
 #include "bmm/models/measurement_models.hpp"
-#include "bmm/models/synthetic.hpp"
+#include "bmm/experiments/synthetic.hpp"
 
 #include "counting_allocator.hpp"
 

@@ -8,7 +8,7 @@
 #include "bmm/engine/filters.hpp"
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
-#include "bmm/models/synthetic.hpp"
+#include "bmm/experiments/synthetic.hpp"
 
 #include <doctest/doctest.h>
 

@@ -1,11 +1,11 @@
-// The sweep (bmm/engine/sweep.hpp): the grids of Tables I and III (sizes, order, values), the config
+// The sweep (bmm/experiments/sweep.hpp): the grids of Tables I and III (sizes, order, values), the config
 // reader (defaults, overrides, errors naming the field), the Table II metrics against a hand
 // computation, late_map_errors against filters and MAP estimates run here directly, and run_sweep's
 // independence of the thread count and of the split of the grid (what MPI ranks do).
-#include "bmm/engine/sweep.hpp"
+#include "bmm/experiments/sweep.hpp"
 #include "bmm/engine/filters.hpp"
 #include "bmm/models/measurement_models.hpp"
-#include "bmm/models/synthetic.hpp"
+#include "bmm/experiments/synthetic.hpp"
 
 #include <doctest/doctest.h>
 

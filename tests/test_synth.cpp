@@ -1,4 +1,4 @@
-// Synthetic generators (bmm/models/synthetic.hpp) and the mixture JSON (bmm/io/mixture_json.hpp).
+// Synthetic generators (bmm/experiments/synthetic.hpp) and the mixture JSON (bmm/io/mixture_json.hpp).
 //
 // The generators are checked for the statistics they promise, each against an independent
 // computation with a stated Monte-Carlo error bar: the fraction of rotation errors below the stated
@@ -11,7 +11,7 @@
 #include "bmm/io/error.hpp"
 #include "bmm/io/mixture_json.hpp"
 #include "bmm/models/measurement_models.hpp"
-#include "bmm/models/synthetic.hpp"
+#include "bmm/experiments/synthetic.hpp"
 
 #include "test_support.hpp"
 

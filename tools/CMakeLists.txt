@@ -2,7 +2,7 @@ find_package(CLI11 REQUIRED)
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(bmm_cli ${cli_sources})
 set_target_properties(bmm_cli PROPERTIES OUTPUT_NAME bmm)
-target_link_libraries(bmm_cli PRIVATE bmm::bmm CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(bmm_cli PRIVATE bmm::bmm bmm::experiments CLI11::CLI11 nlohmann_json::nlohmann_json)
 # PNG output of `bmm egi` and `bmm plot-errors` (Debian: libpng-dev); the library does not use it.
 find_package(PNG REQUIRED)
 target_link_libraries(bmm_cli PRIVATE PNG::PNG)

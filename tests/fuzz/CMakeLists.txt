@@ -10,7 +10,7 @@ file(GLOB fuzz_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
 foreach(source ${fuzz_sources})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE bmm::bmm nlohmann_json::nlohmann_json)
+  target_link_libraries(${name} PRIVATE bmm::bmm bmm::experiments nlohmann_json::nlohmann_json)
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer -Wall -Wextra)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   # Replays the seed corpus (and the regression inputs kept there) once: a quick check that every

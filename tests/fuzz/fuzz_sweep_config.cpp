@@ -3,7 +3,7 @@
 // expanded kappa < 0, N_max >= 1 for M+R runs, and run options that validate.
 #include "fuzz_support.hpp"
 
-#include "bmm/engine/sweep.hpp"
+#include "bmm/experiments/sweep.hpp"
 
 #include <stdexcept>
 

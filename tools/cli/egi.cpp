@@ -1,4 +1,4 @@
-// bmm egi: the EGI plot of a Bingham or a Bingham mixture (paper Figs. 1-2, bmm/models/egi.hpp) as a
+// bmm egi: the EGI plot of a Bingham or a Bingham mixture (paper Figs. 1-2, bmm/experiments/egi.hpp) as a
 // PNG heat map with a colour bar; a JSON summary (peak direction and density) goes to stdout.
 #include "common.hpp"
 #include "limits.hpp"
@@ -8,7 +8,7 @@
 #include "bmm/engine/reduction.hpp"
 #include "bmm/io/bingham_json.hpp"
 #include "bmm/io/mixture_json.hpp"
-#include "bmm/models/egi.hpp"
+#include "bmm/experiments/egi.hpp"
 
 #include <memory>
 #include <stdexcept>

@@ -4,7 +4,7 @@
 // a legend. Everything draws into a png.hpp Image.
 #include "png.hpp"
 
-#include "bmm/models/egi.hpp"
+#include "bmm/experiments/egi.hpp"
 
 #include <string>
 #include <string_view>

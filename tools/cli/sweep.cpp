@@ -1,5 +1,5 @@
 // bmm sweep: the paper's parameter sweeps (sec. III-A, Tables I-III) over rotation sequences, ranked as
-// in Table II (bmm/engine/sweep.hpp), with the baselines of bmm/engine/baselines.hpp as extra rows.
+// in Table II (bmm/experiments/sweep.hpp), with the baselines of bmm/engine/baselines.hpp as extra rows.
 //
 // Inputs: each SEQUENCE is a rotation-sequence CSV (view,w,x,y,z) or a directory written by
 // `bmm synth valve|control|filter --out-dir DIR` (DIR/sequence.csv). Truth: --truth W,X,Y,Z or
@@ -15,7 +15,7 @@
 #include "common.hpp"
 #include "limits.hpp"
 
-#include "bmm/engine/sweep.hpp"
+#include "bmm/experiments/sweep.hpp"
 #include "bmm/io/sequence.hpp"
 #include "bmm/io/text.hpp"
 

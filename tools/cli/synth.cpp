@@ -1,5 +1,5 @@
 // bmm synth: seeded synthetic data that mimic the paper's experiments (sec. III; the generators of
-// bmm/models/synthetic.hpp), written as the sequence files `bmm fuse` reads plus the ground truth.
+// bmm/experiments/synthetic.hpp), written as the sequence files `bmm fuse` reads plus the ground truth.
 //
 //   valve|control|filter   DIR/sequence.csv (view,w,x,y,z), DIR/truth.json
 //   bunny|mug              DIR/directions.csv (x,y,z), DIR/seq_00.csv ... (view,cam_w,...,p_27), DIR/truth.json
@@ -20,7 +20,7 @@
 
 #include "bmm/io/sequence.hpp"
 #include "bmm/io/text.hpp"
-#include "bmm/models/synthetic.hpp"
+#include "bmm/experiments/synthetic.hpp"
 
 #include <unistd.h>
 
@@ -354,7 +354,7 @@ void add_synth_command(CLI::App& app, Commands& commands) {
   cmd->add_option("--noise", args->noise,
                   "valve/control/filter: the rotation-noise law, both calibrated so that 68% of the errors lie below "
                   "4.4 deg (valve, control) or 6.9 deg (filter): gaussian (default: isotropic Gaussian tangent "
-                  "noise, no tail; the paper's data look like it, see bmm/models/synthetic.hpp), heavy (a pose "
+                  "noise, no tail; the paper's data look like it, see bmm/experiments/synthetic.hpp), heavy (a pose "
                   "estimator with occlusions: a fraction E = 0.15 of the views has sigma x FACTOR = 5, 6-29 deg off at 4.4 deg)")
       ->type_name("LAW");
   cmd->add_option("--outlier-fraction", args->outlier_fraction,

@@ -1,4 +1,4 @@
-#include "bmm/models/synthetic.hpp"
+#include "bmm/experiments/synthetic.hpp"
 
 #include "format_number.hpp"
 #include "random_stream.hpp"

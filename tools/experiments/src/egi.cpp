@@ -1,5 +1,5 @@
-// EGI histograms (see bmm/models/egi.hpp).
-#include "bmm/models/egi.hpp"
+// EGI histograms (see bmm/experiments/egi.hpp).
+#include "bmm/experiments/egi.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "bmm/engine/sweep.hpp"
+#include "bmm/experiments/sweep.hpp"
 
 #include "bmm/engine/filters.hpp"
 #include "bmm/kernels/normalizer.hpp"
