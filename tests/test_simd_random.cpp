@@ -254,6 +254,21 @@ TEST_CASE("lane_bits sets bit j for a true lane j") {
   }
 }
 
+TEST_CASE("compress_store writes the masked lanes in lane order, bit for bit, and zeros after them") {
+  alignas(64) double values[W];
+  for (std::size_t j = 0; j < W; ++j) values[j] = 1.0 / static_cast<double>(3 + j);  // distinct, non-zero
+  const D v = D::load_aligned(values);
+  for (std::uint32_t pattern = 0; pattern < (std::uint32_t{1} << W); ++pattern) {
+    double out[W];
+    std::fill(out, out + W, 7.0);
+    bmm::simd::compress_store<Arch>(v, pattern, out);
+    std::size_t k = 0;
+    for (std::size_t j = 0; j < W; ++j)
+      if ((pattern >> j) & 1u) CHECK(out[k++] == values[j]);
+    for (; k < W; ++k) CHECK(out[k] == 0.0);
+  }
+}
+
 TEST_CASE("sincos_2pi matches sin and cos of 2 pi u within 1.5 ulp of 1, octant edges included") {
   // The reference is long double (64-bit mantissa: 2 pi u and sin/cos to ~1e-19), so the
   // difference is sincos_2pi's own error; 3.3e-16 = 1.5 ulp of 1.

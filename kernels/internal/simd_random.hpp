@@ -237,4 +237,35 @@ inline std::uint32_t lane_bits(const xsimd::batch_bool<double, A>& b) {
   return bits;
 }
 
+/// Whether compress_store<A> is one in-register compress (AVX-512F builds, A an AVX-512 arch); on
+/// other targets it goes lane by lane.
+template <class A>
+inline constexpr bool has_compress_store =
+#if defined(__AVX512F__)
+    std::is_base_of_v<xsimd::avx512f, A>;
+#else
+    false;
+#endif
+
+/// Writes the lanes of `x` whose bit is set in `lanes` (bit j = lane j; bits >= W ignored) to
+/// dst[0], dst[1], ... in lane order, and 0 to the rest of dst[0..W): all W doubles at dst must be
+/// writable. The values are copied bit for bit. AVX-512: one vcompresspd (zero-masked) and one
+/// unaligned full-width store.
+template <class A>
+inline void compress_store(const xsimd::batch<double, A>& x, std::uint32_t lanes, double* dst) {
+  constexpr std::size_t W = xsimd::batch<double, A>::size;
+#if defined(__AVX512F__)
+  if constexpr (std::is_base_of_v<xsimd::avx512f, A>) {
+    _mm512_storeu_pd(dst, _mm512_maskz_compress_pd(static_cast<__mmask8>(lanes), x));
+    return;
+  }
+#endif
+  alignas(64) double buffer[W];
+  x.store_aligned(buffer);
+  std::size_t k = 0;
+  for (std::size_t j = 0; j < W; ++j)
+    if ((lanes >> j) & 1u) dst[k++] = buffer[j];
+  for (; k < W; ++k) dst[k] = 0;
+}
+
 }  // namespace bmm::simd

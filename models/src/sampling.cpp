@@ -89,21 +89,18 @@ std::uint32_t first_set_bits(std::uint32_t bits, std::size_t k) {
 
 /// Appends the lanes set in `lanes` (bit j = lane j of the register), in lane order, at
 /// out[filled ...]; the caller guarantees filled + popcount(lanes) <= out.size(). AVX-512: one
-/// in-register vcompresspd per coordinate and a full-width store when the register fits in the
-/// span (lanes beyond the count are overwritten by later rounds or lie before the block's end,
+/// simd::compress_store (vcompresspd and a full-width store) per coordinate when the register fits
+/// in the span (lanes beyond the count are overwritten by later rounds or lie before the block's end,
 /// never past it); otherwise, and on other targets, lane by lane.
 void store_lanes(const std::array<D, 4>& q, std::uint32_t lanes, const MutableQuaternionSpan<double>& out,
                  std::size_t filled) {
   double* const dst[4] = {out.w.data(), out.x.data(), out.y.data(), out.z.data()};
-#if defined(__AVX512F__)
-  if constexpr (std::is_base_of_v<xsimd::avx512f, Arch>) {
+  if constexpr (simd::has_compress_store<Arch>) {
     if (filled + W <= out.size()) {
-      const auto mask = static_cast<__mmask8>(lanes);
-      for (int i = 0; i < 4; ++i) _mm512_storeu_pd(dst[i] + filled, _mm512_maskz_compress_pd(mask, q[i]));
+      for (int i = 0; i < 4; ++i) simd::compress_store(q[i], lanes, dst[i] + filled);
       return;
     }
   }
-#endif
   alignas(64) double buffer[4][W];
   for (int i = 0; i < 4; ++i) q[i].store_aligned(buffer[i]);
   while (lanes != 0) {

@@ -1,0 +1,152 @@
+// III-A: rotation measurement sequences of a static object (synthetic.hpp): the truth, the flips by a
+// symmetry rotation, the outlier views of the heavy law and the tangent noise, each from its own stream.
+#include "synthetic_support.hpp"
+
+#include "bmm/models/measurement_models.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace bmm {
+namespace {
+
+using namespace synthetic;
+
+// exp(omega / 2): the rotation by |omega| about omega / |omega|.
+Quaternion rotation_from_vector(const Eigen::Vector3d& omega) {
+  const double angle = omega.norm();
+  if (angle == 0) return Quaternion{};
+  const Eigen::Vector3d axis = omega / angle;
+  const double s = std::sin(angle / 2);
+  return Quaternion{std::cos(angle / 2), s * axis.x(), s * axis.y(), s * axis.z()};
+}
+
+// A uniform index in [0, n) from 53 random bits (n small: the bias is below 2^-40).
+std::size_t uniform_index(RandomStream& rng, std::size_t n) {
+  const auto k = static_cast<std::size_t>(rng.uniform() * static_cast<double>(n));
+  return std::min(k, n - 1);
+}
+
+// The first m entries of `items` become a uniform random m-subset (partial Fisher-Yates).
+void choose_subset(RandomStream& rng, std::vector<std::size_t>& items, std::size_t m) {
+  for (std::size_t i = 0; i < m; ++i) std::swap(items[i], items[i + uniform_index(rng, items.size() - i)]);
+}
+
+}  // namespace
+
+std::string_view object_name(RotationObject object) {
+  switch (object) {
+    case RotationObject::valve: return "valve";
+    case RotationObject::control: return "control";
+    case RotationObject::filter: return "filter";
+  }
+  return "?";
+}
+
+std::string RotationExperimentOptions::validate() const {
+  const std::string who = "RotationExperimentOptions: ";
+  if (views == 0) return who + "views = 0 (expected at least 1)";
+  if (views > kMaxSyntheticViews)
+    return who + "views = " + std::to_string(views) + " is too many (at most 2^40: the buffers would not fit)";
+  if (!(std::isfinite(error_quantile_deg) && error_quantile_deg > 0 && error_quantile_deg <= 90))
+    return who + "error_quantile_deg = " + format_number(error_quantile_deg) + " must be in (0, 90] degrees";
+  if (!(quantile_probability > 0 && quantile_probability < 1))
+    return who + "quantile_probability = " + format_number(quantile_probability) + " must be in (0, 1)";
+  if (noise != RotationNoise::gaussian && noise != RotationNoise::heavy)
+    return who + "noise = " + std::to_string(static_cast<int>(noise)) + " is not a RotationNoise (expected gaussian or heavy)";
+  if (!(outlier_fraction >= 0 && outlier_fraction < 1))
+    return who + "outlier_fraction = " + format_number(outlier_fraction) + " must be in [0, 1)";
+  if (!(outlier_scale >= 1 && outlier_scale <= 20))
+    return who + "outlier_scale = " + format_number(outlier_scale) + " must be in [1, 20]";
+  if (symmetry_folds < 1) return who + "symmetry_folds = " + std::to_string(symmetry_folds) + " must be >= 1";
+  if (std::string e = check_axis(symmetry_axis, "symmetry_axis"); !e.empty()) return who + e;
+  if (flips > 0 && symmetry_folds < 2)
+    return who + "flips = " + std::to_string(flips) + " needs symmetry_folds >= 2 (a 1-fold object has no flip)";
+  if (late_views > views)
+    return who + "late_views = " + std::to_string(late_views) + " exceeds views = " + std::to_string(views);
+  if (late_flips > flips)
+    return who + "late_flips = " + std::to_string(late_flips) + " exceeds flips = " + std::to_string(flips);
+  if (late_flips > late_views)
+    return who + "late_flips = " + std::to_string(late_flips) + " exceeds late_views = " + std::to_string(late_views);
+  if (flips - late_flips > views - late_views)
+    return who + "flips - late_flips = " + std::to_string(flips - late_flips) + " do not fit in the first views - late_views = " +
+           std::to_string(views - late_views) + " views";
+  if (object_stream >> 32) return who + "object_stream = " + std::to_string(object_stream) + " must be < 2^32";
+  return {};
+}
+
+RotationExperimentOptions paper_rotation_options(RotationObject object) {
+  RotationExperimentOptions o;
+  o.object_stream = static_cast<std::uint64_t>(object);
+  if (object == RotationObject::filter) {
+    o.error_quantile_deg = 6.9;
+    o.flips = 7;
+    o.late_flips = 6;
+  }
+  return o;
+}
+
+RotationExperiment generate_rotation_experiment(const RotationExperimentOptions& options) {
+  if (const std::string e = options.validate(); !e.empty()) throw std::invalid_argument(e);
+  const std::size_t n = options.views;
+  RotationExperiment out;
+  const bool heavy = options.noise == RotationNoise::heavy;
+  out.sigma_deg = heavy ? heavy_noise_sigma(options.error_quantile_deg, options.quantile_probability, options.outlier_fraction,
+                                            options.outlier_scale)
+                        : tangent_noise_sigma(options.error_quantile_deg, options.quantile_probability);
+  const double sigma = out.sigma_deg * kDegree;
+  const Eigen::Vector3d axis = safe_normalized(options.symmetry_axis);
+
+  const std::uint64_t streams = options.object_stream << 32;
+  RandomStream truth_rng(options.seed, streams + kTruthStream);
+  out.truth = uniform_rotation(truth_rng);
+
+  // Flip positions: a uniform subset of each window, then one group element per flip.
+  out.flip_deg.assign(n, 0.0);
+  if (options.flips > 0) {
+    RandomStream rng(options.seed, streams + kFlipStream);
+    const std::size_t early_count = n - options.late_views;
+    std::vector<std::size_t> early(early_count), late(options.late_views);
+    for (std::size_t i = 0; i < early_count; ++i) early[i] = i;
+    for (std::size_t i = 0; i < options.late_views; ++i) late[i] = early_count + i;
+    choose_subset(rng, late, options.late_flips);
+    choose_subset(rng, early, options.flips - options.late_flips);
+    std::vector<std::size_t> positions(late.begin(), late.begin() + static_cast<std::ptrdiff_t>(options.late_flips));
+    positions.insert(positions.end(), early.begin(), early.begin() + static_cast<std::ptrdiff_t>(options.flips - options.late_flips));
+    std::sort(positions.begin(), positions.end());
+    const int folds = options.symmetry_folds;
+    for (const std::size_t t : positions) {
+      const int k = 1 + static_cast<int>(uniform_index(rng, static_cast<std::size_t>(folds - 1)));
+      // 360 k / n folded into (-180, 180]; exact for n = 4 (90, 180, -90).
+      const double deg = 360.0 * k / folds;
+      out.flip_deg[t] = deg > 180 ? deg - 360 : deg;
+    }
+  }
+
+  // c_t from its own stream, so that the normals (and so the noise axes) are those of the gaussian law.
+  out.noise_scale.assign(n, 1.0);
+  if (heavy) {
+    RandomStream rng(options.seed, streams + kOutlierStream);
+    for (std::size_t t = 0; t < n; ++t)
+      if (rng.uniform() < options.outlier_fraction) out.noise_scale[t] = options.outlier_scale;
+  }
+
+  RandomStream noise_rng(options.seed, streams + kNoiseStream);
+  out.measurements.resize(n);
+  out.noise_deg.resize(n);
+  for (std::size_t t = 0; t < n; ++t) {
+    Eigen::Vector3d omega;
+    const double scale = out.noise_scale[t] * sigma;
+    for (int i = 0; i < 3; ++i) omega[i] = scale * noise_rng.normal();
+    const Quaternion w = rotation_from_vector(omega);
+    out.noise_deg[t] = angular_distance_deg(w, Quaternion{});
+    Quaternion z = w * out.truth;
+    // s_t on the right: a rotation about the object-frame axis (paper III-A: z_t o s, cf. p_S).
+    if (out.flip_deg[t] != 0) z = z * rotation_about(axis, out.flip_deg[t] * kDegree);
+    out.measurements[t] = positive_w(z);
+  }
+  return out;
+}
+
+}  // namespace bmm
