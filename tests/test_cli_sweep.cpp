@@ -6,7 +6,7 @@
 #include "skip.hpp"
 
 #include "bmm/engine/filters.hpp"
-#include "bmm/engine/sweep.hpp"
+#include "bmm/experiments/sweep.hpp"
 #include "bmm/io/sequence.hpp"
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"

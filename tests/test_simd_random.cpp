@@ -1,4 +1,4 @@
-// The SIMD random streams of kernels/src/simd_random.hpp (private header, included directly).
+// The SIMD random streams of kernels/internal/simd_random.hpp (a private header, through bmm_test_internal).
 //
 // This program is compiled without -march=native, so it checks the header at the baseline
 // architecture (SSE2: 2 lanes per register, xsimd's portable 64-bit multiply and per-lane shifts).
@@ -8,7 +8,7 @@
 // References: pcg-cpp's pcg32 (bit-for-bit), the scalar double form of every transform on the
 // same bits (std::log, std::sqrt, std::sin, std::cos), and the known laws of U(0, 1), N(0, 1) and
 // of a coordinate of a uniform point of S^3. Every generator is seeded; critical values stated.
-#include "../kernels/src/simd_random.hpp"
+#include "simd_random.hpp"
 
 #include <doctest/doctest.h>
 #include <pcg_random.hpp>
@@ -251,6 +251,21 @@ TEST_CASE("lane_bits sets bit j for a true lane j") {
     for (std::size_t j = 0; j < W; ++j) values[j] = (pattern >> j) & 1u ? 1.0 : -1.0;
     const D v = D::load_aligned(values);
     CHECK(bmm::simd::lane_bits<Arch>(v > D(0.0)) == pattern);
+  }
+}
+
+TEST_CASE("compress_store writes the masked lanes in lane order, bit for bit, and zeros after them") {
+  alignas(64) double values[W];
+  for (std::size_t j = 0; j < W; ++j) values[j] = 1.0 / static_cast<double>(3 + j);  // distinct, non-zero
+  const D v = D::load_aligned(values);
+  for (std::uint32_t pattern = 0; pattern < (std::uint32_t{1} << W); ++pattern) {
+    double out[W];
+    std::fill(out, out + W, 7.0);
+    bmm::simd::compress_store<Arch>(v, pattern, out);
+    std::size_t k = 0;
+    for (std::size_t j = 0; j < W; ++j)
+      if ((pattern >> j) & 1u) CHECK(out[k++] == values[j]);
+    for (; k < W; ++k) CHECK(out[k] == 0.0);
   }
 }
 

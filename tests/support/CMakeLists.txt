@@ -3,7 +3,9 @@
 add_library(bmm_test_support STATIC skip.cpp)
 target_include_directories(bmm_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(bmm_test_support SYSTEM PUBLIC ${PCG_INCLUDE_DIR})
-target_link_libraries(bmm_test_support PUBLIC bmm::bmm doctest::doctest nlohmann_json::nlohmann_json)
+# bmm_internal: the shared private headers, for the tests of the private SIMD helpers.
+target_link_libraries(bmm_test_support PUBLIC bmm::bmm bmm::experiments bmm_internal doctest::doctest
+                      nlohmann_json::nlohmann_json)
 target_compile_definitions(bmm_test_support PUBLIC
   BMM_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
   BMM_CLI_PATH="$<$<TARGET_EXISTS:bmm_cli>:$<TARGET_FILE:bmm_cli>>")
