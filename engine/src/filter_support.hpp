@@ -1,5 +1,7 @@
 #pragma once
 // What both filters share: wall-clock timing, the per-(step, stage) seeds and the arena choice.
+#include "bmm/kernels/random.hpp"
+
 #include <oneapi/tbb/task_arena.h>
 
 #include <chrono>
@@ -15,10 +17,7 @@ inline double since(Clock::time_point t0) { return std::chrono::duration<double>
 
 /// Independent 64-bit seeds for (base seed, step, stage): splitmix64 of a distinct input each.
 inline std::uint64_t derived_seed(std::uint64_t seed, std::size_t step, int stage) {
-  std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (4 * static_cast<std::uint64_t>(step) + static_cast<std::uint64_t>(stage) + 1);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
+  return splitmix64(seed + 0x9E3779B97F4A7C15ull * (4 * static_cast<std::uint64_t>(step) + static_cast<std::uint64_t>(stage)));
 }
 
 /// The SMC stages' seed slots: step 0's prior, then per step.

@@ -20,8 +20,8 @@ void fill_uniform(std::uint64_t seed, std::uint64_t stream, std::span<double> ou
 void fill_standard_normal(std::uint64_t seed, std::uint64_t stream, std::span<double> out);
 
 /// splitmix64 (Steele, Lea and Flood 2014), a bijective 64-bit mix: the derived seeds of independent
-/// units of work (the sweep's stream_seed of (parametrization, sequence, slot), `bmm fuse`'s MAP seed
-/// of each view) are splitmix64 chains of distinct inputs.
+/// units of work (the filters' seeds per (step, stage), the sweep's stream_seed of (parametrization,
+/// sequence, slot), `bmm fuse`'s MAP seed of each view) are splitmix64 chains of distinct inputs.
 constexpr std::uint64_t splitmix64(std::uint64_t z) {
   z += 0x9E3779B97F4A7C15ull;
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
