@@ -9,8 +9,8 @@
 // before reduction with N_max = 10. The M+R filter step's reduction: the view-classification
 // measurement of bench_filters (28 great-circle components, p = 0.7 on one view) times the
 // 10-component prior that M+R holds after 3 such steps (280 components of comparable weights: no
-// negligible ones), reduced by the lazy greedy and by the reference below (the full cost table, as
-// the reducer computed it before the lazy evaluation), which give the same merges.
+// negligible ones), reduced by the lazy greedy and by the reference below (the full cost table,
+// no lazy evaluation), which give the same merges.
 // Resampling input: 100k log-weights ~ N(0, 3^2) (an ESS of ~1% of M, a peaked SMC likelihood),
 // M' = 100k.
 #include "bmm/engine/reduction.hpp"
@@ -127,9 +127,9 @@ const bmm::BinghamMixture& mr_step_input() {
   return m;
 }
 
-/// The reference: Runnalls' greedy as the reducer computed it before the lazy evaluation (every
-/// pair's exact cost in a table, TBB-parallel; after a merge the n - 2 costs of the new component;
-/// each row's cheapest partner kept, so the next pair is a scan of n rows). Written against the
+/// The reference: Runnalls' greedy without lazy evaluation (every pair's exact cost in a table,
+/// TBB-parallel; after a merge the n - 2 costs of the new component; each row's cheapest partner
+/// kept, so the next pair is a scan of n rows). Written against the
 /// public merge_cost / merge_components: the same costs, the same merges.
 struct FullTableGreedy {
   std::vector<double> w, cost;

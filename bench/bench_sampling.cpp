@@ -1,7 +1,7 @@
 // Bingham sampling: Glover's MH vs the Kent-Ganeiber-Mardia exact sampler, the library's SIMD
 // multi-stream samplers (models/src/sampling.cpp) against a plain scalar double reference written
-// here (the previous implementation: scalar pcg64 per block, Marsaglia-polar normals, one MH chain
-// per block), on 1 and 2 threads (tbb::global_control caps the worker count).
+// here (scalar pcg64 per block, Marsaglia-polar normals, one MH chain per block), on 1 and 2
+// threads (tbb::global_control caps the worker count).
 //
 //   bench_sampling --benchmark_min_time=0.5 --benchmark_repetitions=3 \
 //                  --benchmark_report_aggregates_only=true
@@ -52,7 +52,7 @@ bmm::Bingham bench_bingham(int which) {
 
 const char* case_label(int which) { return which == 0 ? " K=(-900,-480,-27)" : " K=(-10,-2,-1)"; }
 
-// --- The scalar double reference (the library's previous algorithm, verbatim in substance) ------
+// --- The scalar double reference (the same samplers, one scalar stream per block) ---------------
 //
 // Block b of block_size samples uses pcg64 stream b (RandomStream: uniform = top 53 bits,
 // Marsaglia-polar normals). MH: one chain per block, proposal y = sqrt(m) z, z ~ N(0, I), accepted
@@ -261,7 +261,7 @@ BENCHMARK(BM_SampleVsScalar)
     ->ArgNames({"method", "case", "threads", "n"})
     ->ArgsProduct({{0, 1}, {0, 1}, {1, 2}, {10000, 100000, 1000000}})
     ->Unit(benchmark::kMillisecond)
-    ->MinTime(0.1)  // of library time; the scalar runs take ~10-20x as long on top
+    ->MinTime(0.1)  // of library time; the scalar runs' time comes on top
     ->UseManualTime();
 
 /// `components` Binghams with K = (-900, -480, -27) (so only the component count differs from the

@@ -110,10 +110,9 @@ TEST_CASE("quaternion_average: Markley's top eigenvector, sign-invariant") {
   CHECK_THROWS_AS(quaternion_average({}), std::invalid_argument);
 }
 
-// The from-scratch formula fuse and sweep used per view before the running sum (O(t) per view).
-// Compiled here without the library's -march=native (FMA contractions differ), so it agrees with
-// the library to rounding, not bit for bit; the bits of bmm fuse --filter average are compared
-// against the previous build's output instead.
+// The from-scratch formula (O(t) per view), the reference for the running sum. Compiled here
+// without the library's -march=native (FMA contractions differ), so it agrees with the library to
+// rounding, not bit for bit.
 static Quaternion from_scratch_average(std::span<const Quaternion> z) {
   Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
   for (const Quaternion& x : z) {

@@ -1,4 +1,4 @@
-// The bad-input matrix of the bmm tool (issue 6): for every subcommand that reads input, every kind of
+// The bad-input matrix of the bmm tool: for every subcommand that reads input, every kind of
 // bad value — NaN and Inf anywhere, non-unit and zero quaternions, non-orthonormal bases, positive or
 // NaN concentrations, weights that are negative or do not sum to one, empty, truncated, binary and
 // huge files, wrong column counts, unknown flags — must give

@@ -48,7 +48,8 @@ struct Data {
 
 TEST_CASE("fuse --kappa and --view-kappa: -1e12 <= k < 0 holds for every filter and model") {
   const Data d;
-  // -1e12 used to fail one view later: the product's concentrations went past the normalizer's range.
+  // -1e12 on every view: the products of such views have concentrations beyond -1e12, which the
+  // normalizer must take (it has no range limit).
   for (const char* kappa : {"-1e12", "-1e-12"}) {
     CAPTURE(kappa);
     for (const std::vector<std::string>& filter :
@@ -83,7 +84,7 @@ TEST_CASE("fuse --symmetry-axis: any finite non-zero axis, however large or smal
     CHECK(run_ok(d.dir, {"fuse", d.filter, "--model", "symmetric", "--filter", "mr", "--symmetry-axis", axis}) ==
           reference);
   }
-  // Large components off an axis: used to overflow in the normalization and blame --kappa/--alpha.
+  // Large components off an axis: normalized without overflow (no error blaming --kappa/--alpha).
   run_ok(d.dir, {"fuse", d.filter, "--model", "symmetric", "--filter", "mr", "--symmetry-axis", "1e300,1e300,0"});
   run_ok(d.dir, {"fuse", d.filter, "--model", "symmetric", "--filter", "mr", "--symmetry-axis", "-1e308,1e308,1e308"});
   for (const char* axis : {"0,0,0", "nan,0,1", "0,inf,1", "1,2"})
@@ -111,7 +112,7 @@ TEST_CASE("fuse counts at their bounds: --folds 1..1000, --particles >= 2, --nma
   check_fails(d.dir, {"fuse", d.valve, "--model", "gaussian", "--filter", "histogram", "--grid", "0"},
               "bmm fuse: error: ", {"--grid"});
   for (const char* threads : {"0", "1", "1024"}) {
-    // More threads than cores may make oneTBB warn on stderr (another part of the issue): here only
+    // More threads than cores may make oneTBB warn on stderr: here only
     // that the run completes with finite output.
     const std::vector<std::string> a = {"fuse", d.valve, "--model", "gaussian", "--particles", "20",
                                         "--threads", threads};
@@ -132,7 +133,7 @@ TEST_CASE("fuse --alpha at its bounds: weights 0 and 1, sums off by at most 2%")
   for (const char* alpha : {"1,0", "0,1"})
     run_ok(d.dir, {"fuse", d.valve, "--model", "gaussian", "--filter", "mr", "--alpha", alpha});
   // Sums at the 2% bounds, divided by the sum with a note; 0.99,0.03 sums to 1.02 as typed (a few ulps
-  // above it in binary) and used to be refused.
+  // above it in binary) and must be accepted.
   for (const char* alpha : {"0.99,0.03", "0.97,0.01", "1.01,0.01", "0.48,0.5"}) {
     const std::vector<std::string> a = {"fuse", d.valve, "--model", "gaussian", "--filter", "mr", "--alpha", alpha};
     const bmm::test::Run r = run_bmm(d.dir, a);

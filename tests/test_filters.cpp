@@ -368,11 +368,12 @@ TEST_CASE("SMC on flipped sequences: no copies of one particle become the MAP (n
   // deg) with p_G, alpha (.99, .01), kappa -60 and -27, 100k particles. After a flipped view one
   // particle drawn from the posterior's uniform component can sit near the flipped measurement and
   // take 1-27% of the weight; resampled, it is ~1000+ copies of one particle. Fitted as a component
-  // (before the fix) it got K = (-1e5, -1e5, -1e5), the concentration clamp, and its peak density won
-  // the MAP: 12 of these 18 runs had a late view 62-169 deg off (measured). A component now needs
-  // min_inliers effective distinct samples, and the filter passes distinct ancestors with their copy
-  // counts. The true posterior stays within a few degrees (all 18 runs: <= 4.1 deg measured), so 20
-  // deg is a wide margin for Monte-Carlo noise and far below any flipped hypothesis (>= 90 deg).
+  // of its own it would get K = (-1e5, -1e5, -1e5), the concentration clamp, and its peak density
+  // would win the MAP (with copies counted as distinct samples, 12 of these 18 runs had a late view
+  // 62-169 deg off). A component needs min_inliers effective distinct samples, and the filter passes
+  // distinct ancestors with their copy counts. The true posterior stays within a few degrees (all 18
+  // runs: <= 4.1 deg measured), so 20 deg is a wide margin for Monte-Carlo noise and far below any
+  // flipped hypothesis (>= 90 deg).
   oneapi::tbb::task_arena arena(1);
   double worst = 0;
   const std::uint64_t seeds = test::quick_test_mode() ? 1 : 3;  // per sequence and kappa
@@ -475,16 +476,16 @@ TEST_CASE("SMC leaves a wrong collapse onto a narrow measurement") {
   // q_true, 90-180 deg away, must move the MAP there.
   // Measured (120 runs, rng seeds 1900 + i, filter seeds 50 + i, angle 90 + 30 (i mod 4) deg; a
   // counter in a scratch copy of the fitter): the stand-in was entered in 30 runs, 11 of them with
-  // leftovers below min_weight (uniform share 0.0042-0.0098 before the change, 0.01 after; the
-  // other 19 runs were bit-identical); 85 runs gave a uniform posterior (not this branch), 5 another
-  // non-uniform fit.
-  // The MAP was within 5 deg of q_true from true view 2-7 on in all 30 stand-in runs, before and
-  // after the change alike (one run 4 -> 3 views): here the recovery does not depend on it. The
+  // leftovers below min_weight (uniform share 0.0042-0.0098 if only the leftovers are kept uniform,
+  // 0.01 with the min_weight floor; the other 19 runs are bit-identical either way); 85 runs gave a
+  // uniform posterior (not this branch), 5 another non-uniform fit.
+  // The MAP was within 5 deg of q_true from true view 2-7 on in all 30 stand-in runs, with and
+  // without the floor alike (one run 4 vs 3 views): here the recovery does not depend on it. The
   // slow recoveries (20-40+ views) came from narrow views after >= 1 default view (ESS 100-700, a
   // supported component with uniform share 0-2e-4), not from this branch.
-  // Here: runs 17, 35, 42, 48 (one per angle; uniform share 0.0072, 0.0073, 0.0076, 0.0054 before,
-  // recovery from true view 3, 5, 3, 3 on). The uniform check fails on the old fallback; the limit,
-  // MAP within 5 deg from true view 10 on, has a margin over the measured <= 7.
+  // Here: runs 17, 35, 42, 48 (one per angle; uniform share 0.0072, 0.0073, 0.0076, 0.0054 without
+  // the floor, recovery from true view 3, 5, 3, 3 on). The uniform check fails without the floor;
+  // the limit, MAP within 5 deg from true view 10 on, has a margin over the measured <= 7.
   constexpr std::size_t kTrueViews = 15, kRecoveredBy = 10;
   constexpr double kToleranceDeg = 5;
   GaussianModelOptions narrow_options;

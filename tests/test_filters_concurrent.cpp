@@ -1,7 +1,7 @@
-// Several filters in one process, one per tracked object, each stepped on its own std::thread (issue
-// 17, deliverable 8): some run in one task_arena shared through the options, some in an arena of their
-// own. Every filter's posteriors and MAP estimates must be bit-identical to those of the same filter
-// run alone, and the run must be free of data races (this file is in the ThreadSanitizer preset).
+// Several filters in one process, one per tracked object, each stepped on its own std::thread: some
+// run in one task_arena shared through the options, some in an arena of their own. Every filter's
+// posteriors and MAP estimates must be bit-identical to those of the same filter run alone, and the
+// run must be free of data races (this file is in the ThreadSanitizer preset).
 #include "bmm/engine/filters.hpp"
 
 #include "bmm/models/map_estimate.hpp"

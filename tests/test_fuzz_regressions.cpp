@@ -119,7 +119,7 @@ TEST_CASE("fuzz finding 3: the sweep config reader rejects an out-of-range liter
   const std::string binary = sweep_error(std::string("{\"kappa\": [1e999\x0e\x00]}", 20));
   CHECK(binary.rfind("grid.json: not valid JSON (", 0) == 0);
   CHECK(printable(binary));
-  // The mixture reader shares the message (and now escapes quoted bytes, as the Bingham reader did).
+  // The mixture reader shares the message (and escapes quoted bytes, as the Bingham reader does).
   const std::string mixture = error_of([] { (void)bmm::io::parse_mixture_json("{\"components\": [\x01", "m.json"); });
   CHECK(mixture.rfind("m.json: ", 0) == 0);
   CHECK(printable(mixture));

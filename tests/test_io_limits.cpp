@@ -1,6 +1,7 @@
 // The io layer's bounds (bmm::io::ReadLimits): what a path is (directory, device, FIFO),
 // the size limit of files and descriptors, the JSON nesting limit of every JSON reader and the CSV
-// column limit of every CSV reader. Each case is an input that used to crash, hang or exhaust memory.
+// column limit of every CSV reader. Each case is an input that would crash, hang or exhaust memory
+// without its bound.
 #include "bmm/engine/sweep.hpp"
 #include "bmm/io/bingham_json.hpp"
 #include "bmm/io/mixture_json.hpp"

@@ -1,4 +1,4 @@
-// Numerical robustness (issue 6): concentrations from 0 down to -1e5 and repeated ones, great circles
+// Numerical robustness: concentrations from 0 down to -1e5 and repeated ones, great circles
 // (k = 0) and uniform components in products, fits and reductions, degenerate sample sets (all
 // identical, two antipodal clusters, 4 points) and mixtures whose weights underflow. Results must stay
 // finite and meaningful: each case checks a property that holds exactly (normalization, sign

@@ -589,7 +589,7 @@ bmm::QuaternionArray<double> reference_uniform_samples(const Eigen::Matrix4d& V,
 }  // namespace
 
 TEST_CASE("exact sampler at K = 0 equals the pcg32 reference of the documented stream mapping") {
-  // The library's own SIMD build (AVX-512 on the development machine) against pcg-cpp: the lanes,
+  // The library's own SIMD build (e.g. AVX-512 with -march=native) against pcg-cpp: the lanes,
   // the stream numbers (first_stream + b) L + j, the order of the uniforms, the lane-order
   // compaction and the tails (n not a multiple of the lane count or of block_size).
   const Bingham b(Eigen::Vector3d::Zero(), fixed_basis());

@@ -2,7 +2,7 @@
 //
 // This program is compiled without -march=native, so it checks the header at the baseline
 // architecture (SSE2: 2 lanes per register, xsimd's portable 64-bit multiply and per-lane shifts).
-// The library's own instantiation (AVX-512 on the development machine) is checked end to end in
+// The library's own instantiation (e.g. AVX-512 with -march=native) is checked end to end in
 // tests/test_sampling.cpp: at K = 0 the exact sampler's output is rebuilt from pcg-cpp streams.
 //
 // References: pcg-cpp's pcg32 (bit-for-bit), the scalar double form of every transform on the

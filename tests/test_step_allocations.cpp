@@ -1,4 +1,4 @@
-// The filters' step path allocates no heap memory after the first step (issue: embedding in
+// The filters' step path allocates no heap memory after the first step (for embedding in
 // latency-sensitive robot code). Proved with the counting allocators of counting_allocator.hpp: every
 // global operator new and — outside sanitizer builds — malloc & co., oneTBB's included.
 // Set BMM_ALLOCATION_TRACE=1 to print a backtrace of every counted allocation (for finding one).

@@ -88,8 +88,7 @@ constexpr std::size_t kComponentChunk = 32;
 /// once, so a component's quadratic form is 10 fused multiply-adds with its coefficients
 /// broadcast straight from memory. Within a chunk, every 2^(e_i - M') is independent of the others
 /// (the online one-pass form chains each exp to the running maximum), which lets the core overlap
-/// the exps of many components; that made this form 1.5-2x faster than the one-pass online
-/// rescaling on the development machine, for the price of a 2 KB stack buffer. Lane j of the output
+/// the exps of many components, for the price of a 2 KB stack buffer. Lane j of the output
 /// depends on lane j of the input only, by the same instructions in the body and the padded tail,
 /// so results do not depend on how the particles are cut into ranges.
 template <class T>

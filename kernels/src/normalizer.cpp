@@ -31,8 +31,8 @@
 // arg(s + lambda_i) lies in (0, pi), so the product of a pair has its half-argument in (0, pi): take
 // the principal square root of the pair's product and flip its sign if its imaginary part is negative.
 //
-// Speed: the 14 nodes are evaluated Batch::size at a time in SIMD registers (two AVX-512 blocks),
-// log F, gradient and Hessian in ~0.1 us; the nodes past the 14th repeat the last with weight 0.
+// SIMD: the 14 nodes are evaluated Batch::size at a time in registers (two AVX-512 blocks), log F,
+// gradient and Hessian together; the nodes past the 14th repeat the last with weight 0.
 #include "bmm/kernels/normalizer.hpp"
 
 #include "format_number.hpp"
@@ -123,8 +123,8 @@ const ContourBlocks& blocks() {
 }
 
 // Complex numbers as (re, im) register pairs. std::complex's division and sqrt would take libgcc's
-// fully IEEE-careful paths (__divdc3, csqrt), several times slower than needed: every value here is
-// finite and far from overflow (|s + lambda| < 1e160).
+// fully IEEE-careful paths (__divdc3, csqrt), scalar and with scaling and special cases that are not
+// needed here: every value is finite and far from overflow (|s + lambda| < 1e160).
 struct CBatch {
   Batch re, im;
 };

@@ -14,8 +14,8 @@
 
 namespace bmm::simd {
 
-/// The register type for the architecture the library is compiled for (AVX-512 with
-/// -march=native on the development machine, SSE2 on plain x86-64).
+/// The register type for the architecture the library is compiled for (e.g. AVX-512 with
+/// -march=native on an AVX-512 host, SSE2 on plain x86-64).
 template <class T>
 using Batch = xsimd::batch<T>;
 

@@ -26,8 +26,8 @@ std::string FitOptions::validate() const {
 }
 
 namespace {
-/// x = A^-1 b for a symmetric 3 x 3 A by LDL^T without pivoting (a few ns; Eigen's pivoting LDLT
-/// costs as much as a normalizer evaluation). The Hessian of log F is a covariance matrix, positive
+/// x = A^-1 b for a symmetric 3 x 3 A by LDL^T without pivoting (straight-line code, run on every
+/// Newton step; Eigen's pivoting LDLT is the fallback). The Hessian of log F is a covariance matrix, positive
 /// definite; false (x unspecified) when a pivot is not positive, e.g. after cancellation in a nearly
 /// singular Hessian: the caller then uses the pivoting LDLT.
 bool solve_positive_definite(const Eigen::Matrix3d& A, const Eigen::Vector3d& b, Eigen::Vector3d& x) {

@@ -27,7 +27,7 @@ double checked_sum(std::span<const double> weights) {
                                   " must be finite and >= 0");
     sum += weights[i];
   }
-  // Finite weights can still overflow the sum; dividing by inf would leave every weight 0 (issue 6).
+  // Finite weights can still overflow the sum; dividing by inf would leave every weight 0.
   if (!std::isfinite(sum)) throw std::invalid_argument("BinghamMixture: the weights' sum overflows (from_log_weights takes weights beyond the double range)");
   return sum;
 }

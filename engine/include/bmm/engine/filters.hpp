@@ -89,7 +89,7 @@ struct SmcOptions {
   /// hardware, so the filter's work never adds threads beyond it either way.
   oneapi::tbb::task_arena* arena = nullptr;
   /// Arithmetic of the weighting stage (the particles are double either way): float32 runs the
-  /// measurement log-density in float, ~2x faster; log-weights then carry an absolute error of
+  /// measurement log-density in float, twice the SIMD lanes; log-weights then carry an absolute error of
   /// ~1e-7 (sum |A| + |log F|) (a few 1e-4 nats at kappa ~ -900), far below the Monte-Carlo noise of
   /// the weights. Measured MAP-error cost: bench/README.md ("float vs double weighting").
   Precision weighting_precision = Precision::float32;
@@ -153,7 +153,7 @@ struct MultiplyReduceOptions {
   oneapi::tbb::task_arena* arena = nullptr;
   ReductionOptions reduction{};
   /// true: w_ij = alpha_i beta_j Int(B_i B_j) (exact Bayes, eq. 13 normalized). false: drop the
-  /// integral, w_ij = alpha_i beta_j, as the older C library did — only to show what that costs.
+  /// integral, w_ij = alpha_i beta_j, as the paper's C library does — only to show what that costs.
   bool exact_product_weights = true;
 
   std::string validate() const;

@@ -21,9 +21,9 @@
 // whenever a new maximum appears, one exp(-|e_i - m|) per component) needs no buffer but chains
 // every exp to the running maximum, and the exps, the expensive part, then cannot overlap. Keeping
 // one chunk's e_i (32 registers, 2 KB of stack) gives both: every quadratic form is evaluated
-// once, the exps of a chunk are independent (1.45x faster in float and in double than the
-// online form on the development machine, where the kernel is then bound by fused multiply-add
-// throughput), and any number of components works, with one extra exp per chunk for the rescale.
+// once, the exps of a chunk are independent (so the kernel is bound by fused multiply-add
+// throughput rather than by exp latency), and any number of components works, with one extra exp
+// per chunk for the rescale.
 // (The kernel runs this in base 2, on log2(e) e_i, so that the exponential is 2^x with an exact
 // range reduction.) exp's argument is <= 0, so nothing overflows; terms below 2^-124 (float) or
 // 2^-1020 (double) are replaced by that value, which changes s >= 1 by less than one rounding. No
@@ -162,8 +162,8 @@ void mixture_log_density(const MixtureCoefficients<T>& coefficients, std::type_i
 
 /// Arithmetic of a batch log-density over double particles.
 enum class Precision {
-  /// float arithmetic on rounded copies of the particles (16 lanes per AVX-512 register, ~2x the
-  /// throughput): enough where only weight ratios matter, e.g. SMC weighting.
+  /// float arithmetic on rounded copies of the particles (16 lanes per AVX-512 register, twice
+  /// double's): enough where only weight ratios matter, e.g. SMC weighting.
   float32,
   /// double throughout.
   float64,

@@ -12,7 +12,7 @@
 // - Aliasing: an output array may be the very same array as an input array (same data, same
 //   size: in-place), but must not partially overlap one (std::invalid_argument).
 // - Alignment: none required. Spans may start at any element offset; the kernels use unaligned
-//   loads and stores, which cost the same as aligned ones on aligned data on current x86.
+//   loads and stores, which x86-64 runs as fast as aligned ones when the data are aligned.
 // - Any n, including 0 and n not a multiple of the register width (the tail is evaluated by the
 //   same SIMD code on a padded copy, so it is as accurate as the body).
 // - Inputs are not validated for finiteness or unit norm (hot path); where a formula assumes a

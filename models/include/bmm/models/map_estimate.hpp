@@ -54,7 +54,7 @@ struct MapOptions {
   /// How they are drawn (sampler, block size; see mixture_sampling.hpp).
   MixtureSamplingOptions sampling;
   /// Arithmetic of the ranking pass (log BMM of every sample, kernel of mixture_kernel.hpp):
-  /// float32 is ~2x faster and its error (~1e-7 (sum|A| + |log F|), a few 1e-4 nats at k ~ -1000)
+  /// float32 has twice the SIMD lanes and its error (~1e-7 (sum|A| + |log F|), a few 1e-4 nats at k ~ -1000)
   /// can only swap samples whose densities agree to that, which the refinement then climbs from
   /// alike; float64 for an exact arg-max over the samples (e.g. without refinement).
   Precision ranking_precision = Precision::float32;

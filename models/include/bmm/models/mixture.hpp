@@ -85,7 +85,7 @@ class BinghamMixture {
   void log_density(QuaternionSpan<float> q, std::span<float> out) const;
   void log_density(QuaternionSpan<double> q, std::span<double> out) const;
   /// Double particles with the arithmetic chosen: Precision::float64 is the form above,
-  /// Precision::float32 the mixed kernel (mixture_log_density_mixed: float arithmetic, ~2x faster,
+  /// Precision::float32 the mixed kernel (mixture_log_density_mixed: float arithmetic, twice the lanes,
   /// error bound in eps_f instead of eps_d).
   void log_density(QuaternionSpan<double> q, std::span<double> out, Precision precision) const;
 

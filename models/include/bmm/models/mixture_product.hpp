@@ -15,8 +15,8 @@
 // keep their ratios. Component (i, j) is stored at index i * M + j; pairs with a zero weight keep
 // their place with weight 0.
 //
-// MixtureProductWeights::dropped_integral uses w_ij ∝ alpha_i beta_j instead, as the older C
-// library the paper used does. That is not the product of the two densities (a pair whose
+// MixtureProductWeights::dropped_integral uses w_ij ∝ alpha_i beta_j instead, as the C library
+// the paper used does. That is not the product of the two densities (a pair whose
 // components barely overlap gets the same weight as one whose components coincide); with the
 // 4-fold symmetric measurement model it drives M+R to flipped hypotheses (up to 180 degrees off,
 // the paper's reported M+R failure with p_S). It exists only to reproduce that comparison.
@@ -31,7 +31,7 @@ namespace bmm {
 enum class MixtureProductWeights {
   /// w_ij ∝ alpha_i beta_j Int(A_i B_j): the exact product (eq. 13). Use this.
   exact,
-  /// w_ij ∝ alpha_i beta_j: the older C library's weights, for comparison only (see above).
+  /// w_ij ∝ alpha_i beta_j: the paper's C library's weights, for comparison only (see above).
   dropped_integral,
 };
 
