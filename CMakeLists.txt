@@ -18,6 +18,7 @@ option(BMM_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang; the 
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
+include(cmake/Warnings.cmake)
 
 # Every dependency is a Debian package (tools/install-deps.sh installs them all).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -53,9 +54,7 @@ target_include_directories(bmm SYSTEM PRIVATE $<BUILD_INTERFACE:${PCG_INCLUDE_DI
 # members (Bingham holds a Matrix4d) would then differ between the two sides and change class layouts;
 # capping it at 16 bytes (the x86-64 baseline) everywhere keeps the ABI independent of SIMD flags.
 target_compile_definitions(bmm PUBLIC EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
-target_compile_options(bmm PRIVATE -Wall -Wextra -Wpedantic
-  # GCC 12 reports false positives inside Eigen's AVX-512 packet code.
-  "$<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized;-Wno-uninitialized>")
+bmm_target_warnings(bmm PEDANTIC INTRINSICS)
 if(BMM_NATIVE)
   target_compile_options(bmm PRIVATE -march=native)
 endif()

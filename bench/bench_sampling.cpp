@@ -3,8 +3,7 @@
 // here (scalar pcg64 per block, Marsaglia-polar normals, one MH chain per block), on 1 and 2
 // threads (tbb::global_control caps the worker count).
 //
-//   bench_sampling --benchmark_min_time=0.5 --benchmark_repetitions=3 \
-//                  --benchmark_report_aggregates_only=true
+//   bench_sampling --benchmark_min_time=0.5 --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 //
 // BM_Sample: the library, 100k samples per call. Arguments: method (0 = metropolis_hastings,
 //   1 = exact), case (0 = K (-900, -480, -27), 1 = K (-10, -2, -1)), threads.

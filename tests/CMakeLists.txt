@@ -3,6 +3,7 @@ include(${doctest_DIR}/doctest.cmake)
 
 add_library(bmm_test_main OBJECT doctest_main.cpp)
 target_link_libraries(bmm_test_main PUBLIC doctest::doctest)
+bmm_target_warnings(bmm_test_main)
 
 # Each tests/test_*.cpp is its own executable; every TEST_CASE becomes a CTest test.
 file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
@@ -22,6 +23,6 @@ foreach(source ${test_sources})
   target_compile_definitions(${name} PRIVATE
     BMM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     BMM_CLI_PATH="$<$<TARGET_EXISTS:bmm_cli>:$<TARGET_FILE:bmm_cli>>")
-  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  bmm_target_warnings(${name})
   doctest_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 600)
 endforeach()

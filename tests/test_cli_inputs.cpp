@@ -89,7 +89,7 @@ Result run(const TempDir& dir, const std::vector<std::string>& args, const std::
 
 std::string joined(const std::vector<std::string>& args) {
   std::string s = "bmm";
-  for (const auto& a : args) s += " " + a.substr(0, 80);
+  for (const auto& a : args) s.append(" ").append(a, 0, 80);
   return s;
 }
 

@@ -144,10 +144,10 @@ TEST_CASE("every size flag above its documented maximum is refused up front, nam
   refused(f, {"synth", "bunny", "--out-dir", f.out_dir, "--sequences", "1001"}, "synth", {"--sequences", "at most 1000"});
   // sweep: the config's grid sizes (the expanded grid is never built).
   std::string kappas;
-  for (int i = 0; i < 400; ++i) kappas += (i ? "," : "") + std::to_string(-1 - i);
+  for (int i = 0; i < 400; ++i) kappas.append(i ? "," : "").append(std::to_string(-1 - i));
   refused(f, {"sweep", f.seq, kTruth, "--csv", f.csv, "--config",
               f.config(R"({"particles": [1000, 2000], "n_max": [1, 2, 3], "gaussian_alpha": [)" +
-                       [] { std::string a; for (int i = 0; i < 100; ++i) a += (i ? "," : "") + std::string("[0.9, 0.1]"); return a; }() +
+                       [] { std::string a; for (int i = 0; i < 100; ++i) a.append(i ? "," : "").append("[0.9, 0.1]"); return a; }() +
                        R"(], "kappa": [)" + kappas + "]}")},
           "sweep", {"grid.json", "240002 runs", "at most 100000"});
   refused(f, {"sweep", f.seq, kTruth, "--csv", f.csv, "--config", f.config(sweep_config(R"("map_samples": 10000001, "particles": [10])"))},

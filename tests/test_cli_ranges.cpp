@@ -164,12 +164,12 @@ TEST_CASE("synth: --views 1..10^6 (cheap end), --sequences 1..1000, --outlier-fr
               {"--sequences"});
   int n = 0;
   for (const char* e : {"0", "0.999999"}) {
-    const std::string out = dir.file("e" + std::to_string(n++));
+    const std::string out = dir.file(std::string("e").append(std::to_string(n++)));
     run_ok(dir, {"synth", "valve", "--noise", "heavy", "--outlier-fraction", e, "--out-dir", out});
     check_finite(bmm::test::slurp(out + "/sequence.csv"), {"synth", e});
   }
   for (const char* s : {"1", "20"}) {
-    const std::string out = dir.file("s" + std::to_string(n++));
+    const std::string out = dir.file(std::string("s").append(std::to_string(n++)));
     run_ok(dir, {"synth", "valve", "--noise", "heavy", "--outlier-scale", s, "--out-dir", out});
     check_finite(bmm::test::slurp(out + "/sequence.csv"), {"synth", s});
   }

@@ -6,7 +6,7 @@ target_link_libraries(bmm_cli PRIVATE bmm::bmm CLI11::CLI11 nlohmann_json::nlohm
 # PNG output of `bmm egi` and `bmm plot-errors` (Debian: libpng-dev); the library does not use it.
 find_package(PNG REQUIRED)
 target_link_libraries(bmm_cli PRIVATE PNG::PNG)
-target_compile_options(bmm_cli PRIVATE -Wall -Wextra)
+bmm_target_warnings(bmm_cli)
 target_compile_definitions(bmm_cli PRIVATE BMM_VERSION="${PROJECT_VERSION}")
 # Optional MPI (Debian: libopenmpi-dev): `mpirun -n R bmm sweep ...` splits the grid across ranks. The
 # project enables only CXX, and FindMPI's C component needs the C language: the CXX component gives the

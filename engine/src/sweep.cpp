@@ -71,11 +71,18 @@ std::vector<double> normalized(std::span<const double> a) {
   return out;
 }
 
+#if defined(__GNUC__) && !defined(__clang__)  // GCC 12: false -Wrestrict in std::string's "x" + s (inlined)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wrestrict"
+#endif
 std::string join_alpha(std::span<const double> a, bool full) {
   std::string s;
   for (double v : a) s += (s.empty() ? "" : ";") + (full ? num17(v) : num(v));
   return s;
 }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 std::uint64_t splitmix64(std::uint64_t z) {
   z += 0x9E3779B97F4A7C15ull;
@@ -468,7 +475,14 @@ std::string format_sweep_markdown(std::span<const SweepRow> rows, std::size_t ma
     std::string size;
     if (p.fusion == SweepFusion::smc) size = std::to_string(p.particles);
     if (p.fusion == SweepFusion::mr) size = std::to_string(p.n_max);
+#if defined(__GNUC__) && !defined(__clang__)  // GCC 12: false -Wrestrict in std::string's "x" + s (inlined)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wrestrict"
+#endif
     std::string alpha = p.alpha.empty() ? "" : "[" + join_alpha(p.alpha, false) + "]";
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
     std::replace(alpha.begin(), alpha.end(), ';', ',');
     out += "| " + std::to_string(r.rank) + " | " + fixed(m.avg_map_deg, 2) + "° | " + fixed(m.max_map_deg, 2) +
            "° | " + fixed(m.below_1, 2) + " | " + fixed(m.below_3, 2) + " | " + fixed(m.below_5, 2) + " | " +

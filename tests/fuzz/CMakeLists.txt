@@ -11,7 +11,8 @@ foreach(source ${fuzz_sources})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE bmm::bmm nlohmann_json::nlohmann_json)
-  target_compile_options(${name} PRIVATE -fsanitize=fuzzer -Wall -Wextra)
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+  bmm_target_warnings(${name})
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   # Replays the seed corpus (and the regression inputs kept there) once: a quick check that every
   # input still passes. Fuzzing proper is tools/fuzz.sh.
