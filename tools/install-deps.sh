@@ -2,8 +2,9 @@
 # Installs the Debian packages bmm builds with. Idempotent: installs only what is missing.
 set -euo pipefail
 # clang + libclang-rt-14-dev: the fuzz preset (libFuzzer, ASan, UBSan runtimes); dpkg-dev, xz-utils,
-# debian-archive-keyring: tools/tsan-tbb.sh fetches and unpacks Debian's oneTBB source package.
-packages=(cmake ninja-build g++ clang libclang-rt-14-dev
+# debian-archive-keyring: tools/tsan-tbb.sh fetches and unpacks Debian's oneTBB source package;
+# doxygen: the API reference (the `docs` target).
+packages=(cmake ninja-build g++ clang libclang-rt-14-dev doxygen
           libeigen3-dev libtbb-dev libxsimd-dev libpcg-cpp-dev libbenchmark-dev doctest-dev
           nlohmann-json3-dev libcli11-dev libopenmpi-dev openmpi-bin libpng-dev
           dpkg-dev xz-utils debian-archive-keyring)

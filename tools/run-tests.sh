@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# The whole test suite on a fresh Debian machine: dependencies, release build + tests, the installed
-# package built into a separate consumer project, the ASan+UBSan build + tests, the ThreadSanitizer
-# build of the TBB-parallel tests (on a TSan-built oneTBB), and a short run of every fuzzer.
+# The whole test suite on a fresh Debian machine: dependencies, release build + tests, the API
+# reference, a clang 14 build of every target (no tests), the installed package built into a separate
+# consumer project, the ASan+UBSan build + tests, the ThreadSanitizer build of the TBB-parallel tests
+# (on a TSan-built oneTBB), and a short run of every fuzzer. The release (g++) and clang builds treat
+# compiler warnings as errors, the API reference Doxygen's warnings.
 # Usage: bash tools/run-tests.sh [--no-sanitizers]
 #   BMM_CI_FUZZ_SECONDS  seconds per fuzz target (default 15; the documented long run is
 #                        `bash tools/fuzz.sh`, 600 s per target)
@@ -16,10 +18,19 @@ stage_start=$SECONDS
 stage_done() { echo "== $1: $((SECONDS - stage_start)) s"; stage_start=$SECONDS; }
 
 echo "== release build and tests"
-cmake --preset release
+cmake --preset release -DBMM_WARNINGS_AS_ERRORS=ON
 cmake --build --preset release -j "$jobs"
 ctest --preset release
 stage_done "release build and tests"
+
+echo "== API reference (Doxygen, warnings fail it)"
+cmake --build --preset release --target docs
+stage_done "API reference"
+
+echo "== clang 14 build of every target (library, tools, tests, bench, fuzz targets), warnings as errors"
+cmake --preset clang-release
+cmake --build --preset clang-release -j "$jobs"
+stage_done "clang build"
 
 echo "== install, then build a consumer against the installed package"
 prefix="$PWD/build/install"
