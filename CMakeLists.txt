@@ -71,6 +71,8 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/bmmConfigVersion.cmake
 install(FILES ${PROJECT_BINARY_DIR}/bmmConfig.cmake ${PROJECT_BINARY_DIR}/bmmConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bmm)
 
+include(cmake/Docs.cmake)  # the `docs` target (Doxygen API reference)
+
 if(BMM_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()
