@@ -1,6 +1,6 @@
 // Kernels layer: explicit-SIMD batch kernels against plain scalar loops over the same SoA data.
 //
-// "Scalar" loops are compiled with GCC's tree vectorizer off, so they are what one core does one
+// "Scalar" loops are compiled with the vectorizer off, so they are what one core does one
 // element at a time; the "autovec" variant of the Hamilton product lets GCC vectorize the plain
 // loop (it can here: no transcendental function in it) to show what explicit SIMD adds over that.
 // 100k quaternions: 1.6 MB (float) / 3.2 MB (double) per SoA array set, i.e. L2/L3, not L1.
@@ -45,6 +45,16 @@ Eigen::Matrix4d parameter_matrix() {
 }
 constexpr double kLogF = -3.5;
 
+// The scalar variants: the vectorizer off for the function (GCC's optimize attribute) or for its
+// loop (clang has no per-function switch, only the loop pragma).
+#if defined(__clang__)
+#define BMM_SCALAR __attribute__((noinline))
+#define BMM_SCALAR_LOOP _Pragma("clang loop vectorize(disable) interleave(disable)")
+#else
+#define BMM_SCALAR __attribute__((noinline, optimize("no-tree-vectorize")))
+#define BMM_SCALAR_LOOP
+#endif
+
 // ---- Hamilton product -------------------------------------------------------------------------
 
 // The plain loop over raw SoA pointers, written once and expanded into both variants below (a
@@ -64,8 +74,8 @@ constexpr double kLogF = -3.5;
   }
 
 template <class T>
-__attribute__((noinline, optimize("no-tree-vectorize"))) void hamilton_scalar(
-    BMM_HAMILTON_PARAMETERS) {
+BMM_SCALAR void hamilton_scalar(BMM_HAMILTON_PARAMETERS) {
+  BMM_SCALAR_LOOP
   BMM_HAMILTON_LOOP
 }
 
@@ -128,10 +138,11 @@ BENCHMARK(BM_HamiltonAutovecLoop<double>);
 
 /// The same grouped quadratic form as the SIMD kernel, one element at a time.
 template <class T>
-__attribute__((noinline, optimize("no-tree-vectorize"))) void log_density_scalar(
+BMM_SCALAR void log_density_scalar(
     const bmm::QuadraticFormCoefficients<T>& k, const bmm::QuaternionSpan<T>& q, std::span<T> out) {
   const T* c = k.c;
   const T c4 = 2 * c[4], c5 = 2 * c[5], c6 = 2 * c[6], c7 = 2 * c[7], c8 = 2 * c[8], c9 = 2 * c[9];
+  BMM_SCALAR_LOOP
   for (std::size_t i = 0; i < q.size(); ++i) {
     const T w = q.w[i], x = q.x[i], y = q.y[i], z = q.z[i];
     out[i] = w * (c[0] * w + c4 * x + c5 * y + c6 * z) + x * (c[1] * x + c7 * y + c8 * z) +

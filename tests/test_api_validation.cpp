@@ -1,7 +1,7 @@
 // Public functions that take a direction (3-vector) or a quaternion, fed NaN, Inf, zero and non-unit
 // values: the setup paths refuse them with std::invalid_argument; the per-sample paths documented as
-// unchecked return (a non-finite result is fine) instead of crashing, recursing or looping. Before
-// the fix a NaN in shortest_arc recursed until the stack overflowed.
+// unchecked return (a non-finite result is fine) instead of crashing, recursing or looping (e.g. a
+// NaN must not send shortest_arc into recursion until the stack overflows).
 #include "bmm/engine/baselines.hpp"
 #include "bmm/engine/sweep.hpp"
 #include "bmm/kernels/quaternion.hpp"
@@ -78,16 +78,18 @@ TEST_CASE("ViewClassificationModel: view_component and measurement_mixture valid
   o.directions = axes_directions();
   const ViewClassificationModel model(o);
   const std::vector<double> p = {0.2, 0.3, 0.5};
-  for (const auto& [name, q] : bad_unit_quaternions()) {
-    CAPTURE(name);
+  for (const BadQuaternion& bad : bad_unit_quaternions()) {
+    const Quaternion& q = bad.q;
+    CAPTURE(bad.name);
     CHECK_THROWS_AS(model.view_component(q, 0), std::invalid_argument);
     CHECK_THROWS_AS(model.measurement_mixture(q, p), std::invalid_argument);
   }
   CHECK_THROWS_AS(model.view_component(Quaternion(), 3), std::invalid_argument);
   CHECK_NOTHROW(model.view_component(Quaternion(), 2));
   // The training directions: finite, unit within kUnitNormTolerance.
-  for (const auto& [name, v] : bad_directions()) {
-    CAPTURE(name);
+  for (const BadVector& bad : bad_directions()) {
+    const Eigen::Vector3d& v = bad.v;
+    CAPTURE(bad.name);
     ViewModelOptions b = o;
     b.directions[1] = v;
     CHECK_FALSE(b.IsValid());
@@ -101,8 +103,9 @@ TEST_CASE("ViewClassificationModel: view_component and measurement_mixture valid
 TEST_CASE("measurement models and left_noise_likelihood refuse NaN, Inf, zero and non-unit z") {
   const GaussianMeasurementModel gaussian;
   const SymmetricMeasurementModel symmetric;
-  for (const auto& [name, q] : bad_unit_quaternions()) {
-    CAPTURE(name);
+  for (const BadQuaternion& bad : bad_unit_quaternions()) {
+    const Quaternion& q = bad.q;
+    CAPTURE(bad.name);
     CHECK_THROWS_AS(gaussian.measurement_mixture(q), std::invalid_argument);
     CHECK_THROWS_AS(symmetric.measurement_mixture(q), std::invalid_argument);
     CHECK_THROWS_AS(left_noise_likelihood(gaussian.noise(), q), std::invalid_argument);
@@ -113,8 +116,9 @@ TEST_CASE("measurement models and left_noise_likelihood refuse NaN, Inf, zero an
 }
 
 TEST_CASE("rotation_group: NaN, Inf, zero axes refused, huge and tiny finite axes normalized safely") {
-  for (const auto& [name, v] : bad_directions()) {
-    CAPTURE(name);
+  for (const BadVector& bad : bad_directions()) {
+    const Eigen::Vector3d& v = bad.v;
+    CAPTURE(bad.name);
     CHECK_THROWS_AS(rotation_group(v, 4), std::invalid_argument);
   }
   const std::vector<Quaternion> ref = rotation_group(Eigen::Vector3d(1, 1, 0), 4);
@@ -133,8 +137,9 @@ TEST_CASE("rotation_group: NaN, Inf, zero axes refused, huge and tiny finite axe
 }
 
 TEST_CASE("synthetic options and the sweep grid: the symmetry axis is validated and normalized safely") {
-  for (const auto& [name, v] : bad_directions()) {
-    CAPTURE(name);
+  for (const BadVector& bad : bad_directions()) {
+    const Eigen::Vector3d& v = bad.v;
+    CAPTURE(bad.name);
     RotationExperimentOptions r;
     r.symmetry_axis = v;
     CHECK_FALSE(r.IsValid());
@@ -161,8 +166,9 @@ TEST_CASE("synthetic options and the sweep grid: the symmetry axis is validated 
 TEST_CASE("egi: the base point is validated (NaN, Inf, zero) and huge or tiny points work") {
   QuaternionArray<double> q;
   q.push_back(Quaternion());
-  for (const auto& [name, v] : bad_directions()) {
-    CAPTURE(name);
+  for (const BadVector& bad : bad_directions()) {
+    const Eigen::Vector3d& v = bad.v;
+    CAPTURE(bad.name);
     CHECK_THROWS_AS(egi_histogram(q.view(), v), std::invalid_argument);
     EgiOptions o;
     o.point = v;

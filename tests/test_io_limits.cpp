@@ -232,8 +232,9 @@ TEST_CASE("JSON depth: 64 levels accepted, 65 refused before parsing, by every J
 
 TEST_CASE("JSON depth: 100,000 open brackets and a deep ignored field are refused without a crash") {
   const std::string open(100'000, '[');
-  for (const auto& [name, read] : json_readers()) {
-    INFO(name);
+  for (const auto& reader : json_readers()) {
+    const auto& read = reader.second;
+    INFO(reader.first);
     CHECK(contains(error_of([&] { read(open); }), "JSON nested deeper than 64 levels at byte 65"));
     CHECK(contains(error_of([&] { read(nested(100'000)); }), "JSON nested deeper than 64 levels at byte 65"));
   }

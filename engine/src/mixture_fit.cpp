@@ -203,7 +203,8 @@ InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<
       bad += !(n2 >= lo && n2 <= hi);
     }
     for (std::size_t i = std::max<std::size_t>(begin, 1); i < end; ++i)
-      duplicates += (q.w[i] == q.w[i - 1]) & (q.x[i] == q.x[i - 1]) & (q.y[i] == q.y[i - 1]) & (q.z[i] == q.z[i - 1]);
+      duplicates += static_cast<std::size_t>(q.w[i] == q.w[i - 1]) & (q.x[i] == q.x[i - 1]) &
+                    (q.y[i] == q.y[i - 1]) & (q.z[i] == q.z[i - 1]);
     if (!weights.empty()) {
       positive = 0;
       sum = 0;
