@@ -824,7 +824,7 @@ void run_property(const std::string& command, const std::function<Case(Gen&)>& m
   fsize.rlim_cur = std::min<rlim_t>(fsize.rlim_max, rlim_t{1} << 30);
   REQUIRE(setrlimit(RLIMIT_FSIZE, &fsize) == 0);
   const std::uint64_t seed = env_count("BMM_PROPERTY_SEED", 17);
-  // BMM_TEST_QUICK (the sanitizer presets, where every run is several times slower): 24 cases.
+  // BMM_TEST_QUICK (the sanitizer presets, where every run is slower): 24 cases.
   const std::size_t cases = env_count("BMM_PROPERTY_CASES", std::getenv("BMM_TEST_QUICK") ? 24 : 40);
   Totals totals;
   std::uint64_t command_hash = 1469598103934665603ull;  // FNV-1a of the name: each command its own stream
