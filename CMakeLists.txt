@@ -18,6 +18,7 @@ option(BMM_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang; the 
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
+include(cmake/Warnings.cmake)
 
 # Every dependency is a Debian package (tools/install-deps.sh installs them all).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -65,9 +66,7 @@ function(bmm_add_layer name dir)
   # members (Bingham holds a Matrix4d) would then differ between the two sides and change class layouts;
   # capping it at 16 bytes (the x86-64 baseline) everywhere keeps the ABI independent of SIMD flags.
   target_compile_definitions(${target} PUBLIC EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic
-    # GCC 12 reports false positives inside Eigen's AVX-512 packet code.
-    "$<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized;-Wno-uninitialized>")
+  bmm_target_warnings(${target} PEDANTIC INTRINSICS)
   if(BMM_NATIVE)
     target_compile_options(${target} PRIVATE -march=native)
   endif()
@@ -102,6 +101,8 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/bmmConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/bmmConfig.cmake ${PROJECT_BINARY_DIR}/bmmConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bmm)
+
+include(cmake/Docs.cmake)  # the `docs` target (Doxygen API reference)
 
 if(BMM_BUILD_TOOLS)
   add_subdirectory(tools)

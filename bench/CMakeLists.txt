@@ -10,6 +10,7 @@ foreach(source ${bench_sources})
   add_executable(${name} ${source})
   # bmm_internal: the shared private headers (random_stream.hpp); the counting allocators.
   target_link_libraries(${name} PRIVATE bmm::bmm bmm::experiments bmm_internal bmm_counting_allocator benchmark::benchmark_main)
+  bmm_target_warnings(${name} INTRINSICS)
   if(BMM_NATIVE)
     target_compile_options(${name} PRIVATE -march=native)
   endif()

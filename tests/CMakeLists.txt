@@ -8,6 +8,7 @@ endif()
 
 add_library(bmm_test_main OBJECT doctest_main.cpp)
 target_link_libraries(bmm_test_main PUBLIC bmm_test_support)
+bmm_target_warnings(bmm_test_main)
 
 # Each tests/test_*.cpp is its own executable; every TEST_CASE becomes a CTest test.
 file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
@@ -22,7 +23,7 @@ foreach(source ${test_sources})
     add_dependencies(${name} bmm_cli)
   endif()
   target_link_libraries(${name} PRIVATE bmm_test_main bmm_test_support bmm_counting_allocator)
-  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  bmm_target_warnings(${name})
   # A test case that cannot run here (BMM_SKIP) exits with 77: CTest reports it as skipped, not passed.
   doctest_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 endforeach()

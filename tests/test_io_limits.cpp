@@ -1,6 +1,7 @@
 // The io layer's bounds (bmm::io::ReadLimits): what a path is (directory, device, FIFO),
 // the size limit of files and descriptors, the JSON nesting limit of every JSON reader and the CSV
-// column limit of every CSV reader. Each case is an input that used to crash, hang or exhaust memory.
+// column limit of every CSV reader. Each case is an input that would crash, hang or exhaust memory
+// without its bound.
 #include "bmm/experiments/sweep.hpp"
 #include "bmm/io/bingham_json.hpp"
 #include "bmm/io/mixture_json.hpp"
@@ -210,8 +211,9 @@ TEST_CASE("JSON depth: 64 levels accepted, 65 refused before parsing, by every J
 
 TEST_CASE("JSON depth: 100,000 open brackets and a deep ignored field are refused without a crash") {
   const std::string open(100'000, '[');
-  for (const auto& [name, read] : json_readers()) {
-    INFO(name);
+  for (const auto& reader : json_readers()) {
+    const auto& read = reader.second;
+    INFO(reader.first);
     CHECK(contains(invalid_argument_of([&] { read(open); }), "JSON nested deeper than 64 levels at byte 65"));
     CHECK(contains(invalid_argument_of([&] { read(nested(100'000)); }), "JSON nested deeper than 64 levels at byte 65"));
   }

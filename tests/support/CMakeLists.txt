@@ -9,4 +9,4 @@ target_link_libraries(bmm_test_support PUBLIC bmm::bmm bmm::experiments bmm_inte
 target_compile_definitions(bmm_test_support PUBLIC
   BMM_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
   BMM_CLI_PATH="$<$<TARGET_EXISTS:bmm_cli>:$<TARGET_FILE:bmm_cli>>")
-target_compile_options(bmm_test_support PRIVATE -Wall -Wextra)
+bmm_target_warnings(bmm_test_support)
