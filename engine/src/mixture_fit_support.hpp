@@ -1,0 +1,165 @@
+#pragma once
+// Private to the mixture fitters (mixture_fit.cpp, sample_consensus.cpp, consensus_*.cpp,
+// em_fit.cpp, kmeans_plus_plus.cpp): the fixed work blocks of every parallel pass, weighted second
+// moments, the input check, and the constants more than one of them uses.
+#include "bmm/engine/mixture_fit.hpp"
+#include "bmm/kernels/bingham_kernel.hpp"
+
+#include <xsimd/xsimd.hpp>
+
+#include <Eigen/Core>
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <numbers>
+#include <span>
+#include <vector>
+
+namespace bmm::fit_impl {
+
+using Batch = xsimd::batch<double>;
+constexpr std::size_t kWidth = Batch::size;
+
+/// log of the uniform density on S^3, log(1 / (2 pi^2)).
+inline const double kLogUniform = -std::log(2.0 * std::numbers::pi * std::numbers::pi);
+
+/// Samples per task of every parallel pass. Fixed (never derived from the thread count), and the
+/// per-block partial sums are combined in block order: results are identical on any thread count.
+constexpr std::size_t kBlock = 2048;
+/// The fewest samples whose 4 x 4 scatter has full rank (finite ML concentrations).
+constexpr std::size_t kMinimalSubset = 4;
+/// PCG streams of one consensus round: stream r * kStreamsPerRound draws the scoring subset,
+/// r * kStreamsPerRound + 1 + t is trial t (trials_per_round < kStreamsPerRound, validated).
+constexpr std::uint64_t kStreamsPerRound = std::uint64_t{1} << 16;
+/// EM's k-means++ seeding uses streams from here on (far above any consensus round's).
+constexpr std::uint64_t kEmStreamBase = std::uint64_t{1} << 48;
+
+inline std::size_t blocks_of(std::size_t n) { return (n + kBlock - 1) / kBlock; }
+
+inline double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Weighted second moments: weight = sum f, s = sum f (ww, wx, wy, wz, xx, xy, xz, yy, yz, zz).
+
+struct Moments {
+  double weight = 0;
+  double squares = 0;  // sum f^2
+  std::array<double, 10> s{};
+  std::size_t count = 0;  // samples with f > 0
+
+  void add(const Moments& o) {
+    weight += o.weight;
+    squares += o.squares;
+    for (int k = 0; k < 10; ++k) s[k] += o.s[k];
+    count += o.count;
+  }
+  /// Kish's effective number of samples (sum f)^2 / sum f^2: the number of distinct samples when
+  /// the weights are their multiplicities and equal, fewer when a few samples carry most weight.
+  double effective_count() const { return squares > 0 ? weight * weight / squares : 0.0; }
+  /// The scatter matrix sum f x x^T / sum f, scaled to unit trace (samples are unit only within
+  /// kUnitNormTolerance), as fit_bingham(Matrix4d) expects.
+  Eigen::Matrix4d scatter() const {
+    Eigen::Matrix4d S;
+    S << s[0], s[1], s[2], s[3], s[1], s[4], s[5], s[6], s[2], s[5], s[7], s[8], s[3], s[6], s[8], s[9];
+    return S / S.trace();
+  }
+};
+
+/// Adds f[i] * monomials(q[i]) for i < q.size() (SIMD; the tail through a zero-padded register).
+inline void accumulate_moments(QuaternionSpan<double> q, const double* f, Moments& m) {
+  const std::size_t n = q.size();
+  std::array<Batch, 12> acc;
+  acc.fill(Batch(0.0));
+  std::size_t count = 0;
+  auto body = [&](const Batch& w, const Batch& x, const Batch& y, const Batch& z, const Batch& c) {
+    const Batch cw = c * w, cx = c * x, cy = c * y;
+    acc[0] = xsimd::fma(cw, w, acc[0]);
+    acc[1] = xsimd::fma(cw, x, acc[1]);
+    acc[2] = xsimd::fma(cw, y, acc[2]);
+    acc[3] = xsimd::fma(cw, z, acc[3]);
+    acc[4] = xsimd::fma(cx, x, acc[4]);
+    acc[5] = xsimd::fma(cx, y, acc[5]);
+    acc[6] = xsimd::fma(cx, z, acc[6]);
+    acc[7] = xsimd::fma(cy, y, acc[7]);
+    acc[8] = xsimd::fma(cy, z, acc[8]);
+    acc[9] = xsimd::fma(c * z, z, acc[9]);
+    acc[10] += c;
+    acc[11] = xsimd::fma(c, c, acc[11]);
+  };
+  std::size_t i = 0;
+  for (; i + kWidth <= n; i += kWidth)
+    body(Batch::load_unaligned(q.w.data() + i), Batch::load_unaligned(q.x.data() + i),
+         Batch::load_unaligned(q.y.data() + i), Batch::load_unaligned(q.z.data() + i),
+         Batch::load_unaligned(f + i));
+  if (i < n) {
+    alignas(64) double t[5][kWidth] = {};
+    for (std::size_t j = 0; i + j < n; ++j) {
+      t[0][j] = q.w[i + j];
+      t[1][j] = q.x[i + j];
+      t[2][j] = q.y[i + j];
+      t[3][j] = q.z[i + j];
+      t[4][j] = f[i + j];
+    }
+    body(Batch::load_aligned(t[0]), Batch::load_aligned(t[1]), Batch::load_aligned(t[2]),
+         Batch::load_aligned(t[3]), Batch::load_aligned(t[4]));
+  }
+  for (std::size_t j = 0; j < n; ++j) count += f[j] > 0;
+  alignas(64) double lanes[kWidth];
+  for (int k = 0; k < 12; ++k) {
+    acc[k].store_aligned(lanes);
+    double sum = 0;
+    for (std::size_t j = 0; j < kWidth; ++j) sum += lanes[j];  // fixed order: deterministic
+    if (k < 10)
+      m.s[k] += sum;
+    else if (k == 10)
+      m.weight += sum;
+    else
+      m.squares += sum;
+  }
+  m.count += count;
+}
+
+inline QuadraticFormCoefficients<double> coefficients_of(const Bingham& b, double log_weight = 0) {
+  auto c = QuadraticFormCoefficients<double>::from_parameter_matrix(b.parameter_matrix(), b.log_normalizer());
+  c.offset += log_weight;
+  return c;
+}
+
+inline bool is_uniform(const Bingham& b) { return b.kappa().isZero(0.0); }
+
+// ---------------------------------------------------------------------------------------------
+// Input validation, once per fit (the passes below trust their input).
+
+struct InputInfo {
+  double total_weight = 0;
+  std::size_t positive = 0;    // samples of positive weight
+  std::size_t duplicates = 0;  // samples equal to the one before them (exact copies, adjacent)
+};
+
+/// Per-block tallies of validate_input.
+struct InputBlock {
+  std::size_t bad = 0, positive = 0, duplicates = 0;
+  double weight = 0;
+};
+/// Validates the input of a fit (what MixtureFitter::fit documents; std::invalid_argument naming
+/// the first bad sample or weight, `where` the function). Also fills `block_weights` (if given)
+/// with the weight sum of each kBlock block and `prefix` (if given, n entries) with the running
+/// weight sums from each block's first sample.
+InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<const double> weights,
+                         std::vector<InputBlock>& blocks, std::vector<double>* block_weights = nullptr,
+                         double* prefix = nullptr);
+
+/// A read-only (samples, weights) pair, contiguous: the caller's input.
+struct Source {
+  QuaternionSpan<double> q;
+  std::span<const double> w;  // empty: all 1
+  std::size_t size() const { return q.size(); }
+  double weight(std::size_t i) const { return w.empty() ? 1.0 : w[i]; }
+};
+
+}  // namespace bmm::fit_impl
