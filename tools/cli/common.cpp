@@ -69,6 +69,14 @@ std::string format_number(double v) {
   return buffer;
 }
 
+Quaternion unit_quaternion(const std::vector<double>& v, const std::string& what) {
+  const Quaternion q(v[0], v[1], v[2], v[3]);
+  if (!is_unit(q))
+    throw std::invalid_argument(what + ": (w, x, y, z) has norm " + format_number(q.norm()) +
+                                "; expected a unit quaternion (within " + format_number(kUnitNormTolerance) + ")");
+  return q.normalized();
+}
+
 io::ReadLimits input_limits() {
   io::ReadLimits limits;
   limits.max_bytes_name = kMaxInputBytesVariable;

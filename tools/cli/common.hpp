@@ -50,6 +50,9 @@ std::uint64_t parse_count(const std::string& text, std::string_view flag, std::u
 
 /// `v` with up to 10 significant digits, for messages.
 std::string format_number(double v);
+/// The unit quaternion (w, x, y, z) = v[0..3], normalized; std::invalid_argument naming `what` if
+/// its norm is not within kUnitNormTolerance of 1.
+Quaternion unit_quaternion(const std::vector<double>& v, const std::string& what);
 
 /// An input's bytes and the name errors should give it.
 struct Input {

@@ -11,152 +11,45 @@
 // after view t is z_t), average (Markley's average of z_0..z_t; both use no measurement model, so
 // they need rotation measurements and know no symmetry) and histogram (the exact posterior of the
 // chosen model on a fixed rotation grid, its MAP the grid rotation of largest posterior).
+//
+// Files: fuse_setup.cpp (the flags and their checks), filter_setup.cpp (the model and the filter),
+// fuse_writers.cpp (the output lines); here the run loop and the command's flags.
 #include "common.hpp"
+#include "filter_setup.hpp"
+#include "fuse_setup.hpp"
+#include "fuse_writers.hpp"
 #include "limits.hpp"
 
 #include "bmm/engine/baselines.hpp"
 #include "bmm/engine/filters.hpp"
 #include "bmm/io/sequence.hpp"
 #include "bmm/io/text.hpp"
-#include "bmm/kernels/normalizer.hpp"
 #include "bmm/kernels/quaternion.hpp"
+#include "bmm/kernels/random.hpp"
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
 
 #include <oneapi/tbb/task_arena.h>
 
-#include <algorithm>
 #include <chrono>
-#include <cmath>
-#include <cstdio>
-#include <iostream>
 #include <memory>
 #include <new>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <variant>
 #include <vector>
 
 namespace bmm::cli {
 namespace {
 
-/// Defaults of the fusion, the paper's best settings (Tables I-III).
-constexpr const char* kDefaultFilter = "smc";  // the paper's choice for complex models (III-A, III-B)
-constexpr double kDefaultKappa = -60;          // Table II's best p_G concentration
-constexpr int kDefaultFolds = 4;               // the filter object's 4-fold symmetry (III-A)
-constexpr double kDefaultViewKappa = -27;      // the bunny's (III-B)
-/// An alpha whose sum is off by more than kProbabilitySumTolerance but at most this is divided by its
-/// sum (with a note): Table III prints vectors summing to 1.01 and 0.99.
-constexpr double kAlphaRenormalizeTolerance = 0.02;
-/// Upper bounds for the integer flags: far above any use, low enough that nothing absurd is allocated.
-constexpr std::uint64_t kMaxFolds = 1000;
-constexpr std::uint64_t kMaxThreads = 1024;
+using namespace fuse;
 
-struct FuseArgs {
-  std::string sequence;
-  std::string filter;  // empty: kDefaultFilter
-  std::string model;
-  // Empty = not given: defaults apply, and flags that do not fit the filter/model are detected.
-  std::string kappa, alpha, particles, nmax, symmetry_axis, folds, directions, view_kappa, truth, threads, grid;
-  std::string seed;  // empty: 0
-  bool json = false;
-};
-
-enum class FilterKind { smc, mr, raw, average, histogram };
-enum class ModelKind { gaussian, symmetric, views };
-
-// A flag that would have no effect with the chosen filter / model is an error, not silently ignored.
-void reject(const std::string& value, const std::string& message) {
-  if (!value.empty()) throw std::invalid_argument(message);
-}
-
-// A comma-separated list of any length >= 1 (parse_numbers wants the count).
-std::vector<double> parse_list(const std::string& text, std::string_view flag) {
-  const std::size_t count = static_cast<std::size_t>(std::count(text.begin(), text.end(), ',')) + 1;
-  return parse_numbers(text, count, flag);
-}
-
-// splitmix64: the MAP seed of each view, independent of the filter's own streams.
-std::uint64_t splitmix64(std::uint64_t z) {
-  z += 0x9E3779B97F4A7C15ull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+/// The MAP seed of each view, independent of the filter's own streams.
 std::uint64_t map_seed(std::uint64_t seed, std::uint64_t view) {
   return splitmix64(splitmix64(seed ^ 0x6D61702D65737469ull /* "map-esti" */) + view);
-}
-
-std::string format17(double v) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.17g", v);
-  return buffer;
-}
-
-struct Alpha {
-  std::vector<double> values;
-  std::string note;  // non-empty if they were divided by their sum
-};
-
-// --alpha: `expected` weights >= 0. Within kProbabilitySumTolerance of 1 they go to the model as given
-// (it divides by the sum); within kAlphaRenormalizeTolerance they are divided here, with a note.
-Alpha parse_alpha(const std::string& text, std::size_t expected, std::string_view model_words) {
-  Alpha a{parse_list(text, "--alpha"), {}};
-  if (a.values.size() != expected)
-    throw std::invalid_argument("--alpha: expected " + std::to_string(expected) + " weights for " +
-                                std::string(model_words) + ", got " + std::to_string(a.values.size()));
-  double sum = 0;
-  for (std::size_t i = 0; i < a.values.size(); ++i) {
-    if (a.values[i] < 0)
-      throw std::invalid_argument("--alpha: item " + std::to_string(i + 1) + ": " + format_number(a.values[i]) +
-                                  " is negative (weights must be >= 0)");
-    sum += a.values[i];
-  }
-  const double off = std::abs(sum - 1);
-  // 1e-12 of slack: a sum typed as exactly 1.02 (0.99 + 0.03) rounds a few ulps above it.
-  if (off > kAlphaRenormalizeTolerance + 1e-12)
-    throw std::invalid_argument("--alpha: the weights sum to " + format_number(sum) + "; expected 1 (within " +
-                                format_number(kAlphaRenormalizeTolerance) + ")");
-  if (off > kProbabilitySumTolerance) {
-    for (double& v : a.values) v /= sum;
-    a.note = "--alpha sums to " + format_number(sum) + ", not 1: divided by the sum";
-  }
-  return a;
-}
-
-// The symmetric model's default alpha for an n-fold group: Table III's second vector
-// (.45, .15, .15, .15, .1) for n = 4, and in general .45 for the identity, .45 shared by the other
-// n - 1 rotations, .1 for the uniform component (n = 1: .9 and .1).
-std::vector<double> default_symmetric_alpha(std::size_t folds) {
-  std::vector<double> alpha(folds + 1);
-  alpha[0] = folds == 1 ? 0.9 : 0.45;
-  for (std::size_t j = 1; j < folds; ++j) alpha[j] = 0.45 / static_cast<double>(folds - 1);
-  alpha[folds] = 0.1;
-  return alpha;
-}
-
-// A model concentration (kappa, view_kappa): finite, < 0, >= kMinConcentration.
-double parse_concentration(const std::string& text, std::string_view flag, double fallback) {
-  if (text.empty()) return fallback;
-  const double k = parse_numbers(text, 1, flag)[0];
-  if (!(k < 0))
-    throw std::invalid_argument(std::string(flag) + ": " + format_number(k) +
-                                " must be < 0 (0 would be the uniform distribution)");
-  if (k < kMinConcentration)
-    throw std::invalid_argument(std::string(flag) + ": " + format_number(k) + " is below the supported range (>= " +
-                                format_number(kMinConcentration) + ")");
-  return k;
-}
-
-// A library constructor's std::invalid_argument behind the flag(s) it came from.
-template <class F>
-auto with_context(std::string_view context, F&& make) {
-  try {
-    return make();
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string(context) + ": " + e.what());
-  }
 }
 
 // The first line of `text`, for recognizing the other sequence format.
@@ -168,189 +61,6 @@ bool header_starts_with(const std::string& text, std::string_view prefix) {
   for (std::size_t i = 0; i < line.size() && compact.size() < prefix.size(); ++i)  // not the whole of a huge line
     if (line[i] != ' ' && line[i] != '\t') compact += line[i];
   return compact.rfind(prefix, 0) == 0;
-}
-
-using Model = std::variant<GaussianMeasurementModel, SymmetricMeasurementModel, ViewClassificationModel>;
-
-// raw and average: no measurement model, no posterior density (model-free baselines).
-bool model_free(FilterKind f) { return f == FilterKind::raw || f == FilterKind::average; }
-bool is_baseline(FilterKind f) { return model_free(f) || f == FilterKind::histogram; }
-
-struct Setup {
-  FilterKind filter = FilterKind::smc;
-  std::string filter_name = kDefaultFilter;
-  ModelKind model = ModelKind::gaussian;
-  std::uint64_t seed = 0;
-  int threads = 0;
-  std::size_t particles = SmcOptions{}.particles;
-  std::size_t n_max = MultiplyReduceOptions{}.n_max;
-  std::size_t grid = HistogramOptions{}.rotations;
-  double kappa = kDefaultKappa;
-  std::vector<double> alpha;  // empty: the model's default
-  std::string alpha_note;
-  Eigen::Vector3d symmetry_axis = Eigen::Vector3d::UnitZ();
-  int folds = kDefaultFolds;
-  double view_kappa = kDefaultViewKappa;
-  std::optional<Quaternion> truth;
-};
-
-std::optional<Quaternion> parse_truth(const std::string& text) {
-  if (text.empty()) return std::nullopt;
-  const std::vector<double> t = parse_numbers(text, 4, "--truth");
-  const Quaternion q(t[0], t[1], t[2], t[3]);
-  if (!is_unit(q))
-    throw std::invalid_argument("--truth: (w, x, y, z) has norm " + format_number(q.norm()) +
-                                "; expected a unit quaternion (within " + format_number(kUnitNormTolerance) + ")");
-  return q.normalized();
-}
-
-// Everything the flags say, checked before any file is read.
-Setup parse_setup(const FuseArgs& args) {
-  Setup s;
-  require(args.sequence, "SEQUENCE.csv (the measurement sequence)");
-
-  const std::string filter = args.filter.empty() ? kDefaultFilter : args.filter;
-  if (filter == "smc") s.filter = FilterKind::smc;
-  else if (filter == "mr") s.filter = FilterKind::mr;
-  else if (filter == "raw") s.filter = FilterKind::raw;
-  else if (filter == "average") s.filter = FilterKind::average;
-  else if (filter == "histogram") s.filter = FilterKind::histogram;
-  else throw std::invalid_argument("--filter: '" + filter + "' is not one of smc, mr, raw, average, histogram");
-  s.filter_name = filter;
-  const std::string with_filter = "--filter " + filter;
-
-  if (model_free(s.filter)) {
-    // No likelihood, so nothing of a measurement model applies; a view classification measures no
-    // orientation that could be taken or averaged.
-    if (args.model == "views")
-      throw std::invalid_argument(with_filter + " needs rotation measurements; a view classification measures no "
-                                  "orientation (use --filter histogram, smc or mr with --model views)");
-    const std::string no_model = " does not apply to " + with_filter + " (it uses no measurement model)";
-    reject(args.model, "--model" + no_model);
-    reject(args.kappa, "--kappa" + no_model);
-    reject(args.alpha, "--alpha" + no_model);
-    reject(args.symmetry_axis, "--symmetry-axis" + no_model);
-    reject(args.folds, "--folds" + no_model);
-    reject(args.directions, "--directions" + no_model);
-    reject(args.view_kappa, "--view-kappa" + no_model);
-  } else if (args.model.empty()) {
-    throw std::invalid_argument("--model is required (one of gaussian, symmetric, views)");
-  }
-  if (is_baseline(s.filter)) {
-    reject(args.particles, "--particles applies to --filter smc only (M of SMC)");
-    reject(args.nmax, "--nmax applies to --filter mr only (N_max of multiply & reduce)");
-    reject(args.seed, "--seed does not apply to " + with_filter + " (it draws no random numbers)");
-    reject(args.threads, "--threads does not apply to " + with_filter + " (it runs on one thread)");
-  }
-  if (s.filter != FilterKind::histogram)
-    reject(args.grid, "--grid applies to --filter histogram only (the rotations of its grid)");
-  if (model_free(s.filter)) {
-    s.truth = parse_truth(args.truth);
-    return s;
-  }
-
-  if (args.model == "gaussian") s.model = ModelKind::gaussian;
-  else if (args.model == "symmetric") s.model = ModelKind::symmetric;
-  else if (args.model == "views") s.model = ModelKind::views;
-  else throw std::invalid_argument("--model: '" + args.model + "' is not one of gaussian, symmetric, views");
-
-  // Flags that would have no effect with this filter / model.
-  if (s.filter == FilterKind::smc) reject(args.nmax, "--nmax applies to --filter mr only (N_max of multiply & reduce)");
-  if (s.filter == FilterKind::mr) reject(args.particles, "--particles applies to --filter smc only (M of SMC)");
-  if (s.model != ModelKind::symmetric) {
-    reject(args.symmetry_axis, "--symmetry-axis applies to --model symmetric only");
-    reject(args.folds, "--folds applies to --model symmetric only");
-  }
-  if (s.model != ModelKind::views) {
-    reject(args.directions, "--directions applies to --model views only");
-    reject(args.view_kappa, "--view-kappa applies to --model views only");
-  } else {
-    reject(args.kappa, "--kappa does not apply to --model views (its concentration is --view-kappa)");
-    reject(args.alpha, "--alpha does not apply to --model views (the class probabilities weight its components)");
-    if (args.directions.empty())
-      throw std::invalid_argument("--directions DIRS.csv is required for --model views (the D training view "
-                                  "directions, CSV x,y,z)");
-  }
-
-  if (!args.seed.empty()) s.seed = parse_count(args.seed, "--seed");
-  if (!args.threads.empty()) s.threads = static_cast<int>(parse_count(args.threads, "--threads", kMaxThreads));
-  if (!args.particles.empty()) {
-    s.particles = static_cast<std::size_t>(parse_count(args.particles, "--particles", kMaxFuseParticles));
-    if (s.particles == 0) throw std::invalid_argument("--particles: must be >= 1");
-  }
-  if (!args.nmax.empty()) {
-    s.n_max = static_cast<std::size_t>(parse_count(args.nmax, "--nmax", kMaxFuseNmax));
-    if (s.n_max == 0) throw std::invalid_argument("--nmax: must be >= 1");
-  }
-  if (!args.grid.empty()) {
-    s.grid = static_cast<std::size_t>(parse_count(args.grid, "--grid", kMaxFuseGrid));
-    if (s.grid == 0) throw std::invalid_argument("--grid: must be >= 1");
-  }
-  s.truth = parse_truth(args.truth);
-
-  switch (s.model) {
-    case ModelKind::gaussian:
-      s.kappa = parse_concentration(args.kappa, "--kappa", kDefaultKappa);
-      if (!args.alpha.empty()) {
-        Alpha a = parse_alpha(args.alpha, 2, "--model gaussian (noise, outlier)");
-        s.alpha = std::move(a.values);
-        s.alpha_note = std::move(a.note);
-      }
-      break;
-    case ModelKind::symmetric: {
-      s.kappa = parse_concentration(args.kappa, "--kappa", kDefaultKappa);
-      if (!args.symmetry_axis.empty()) {
-        const std::vector<double> a = parse_numbers(args.symmetry_axis, 3, "--symmetry-axis");
-        s.symmetry_axis = {a[0], a[1], a[2]};
-        if (!is_direction(s.symmetry_axis))
-          throw std::invalid_argument("--symmetry-axis: the axis is zero (expected a non-zero vector x,y,z)");
-      }
-      if (!args.folds.empty()) {
-        s.folds = static_cast<int>(parse_count(args.folds, "--folds", kMaxFolds));
-        if (s.folds == 0) throw std::invalid_argument("--folds: must be >= 1");
-      }
-      const auto folds = static_cast<std::size_t>(s.folds);
-      if (!args.alpha.empty()) {
-        Alpha a = parse_alpha(args.alpha, folds + 1,
-                              "--model symmetric with --folds " + std::to_string(folds) +
-                                  " (one per rotation of the group, then the uniform component's)");
-        s.alpha = std::move(a.values);
-        s.alpha_note = std::move(a.note);
-      } else {
-        s.alpha = default_symmetric_alpha(folds);
-      }
-      break;
-    }
-    case ModelKind::views:
-      s.view_kappa = parse_concentration(args.view_kappa, "--view-kappa", kDefaultViewKappa);
-      break;
-  }
-  return s;
-}
-
-Model make_model(const Setup& s, std::vector<Eigen::Vector3d> directions) {
-  switch (s.model) {
-    case ModelKind::gaussian: {
-      GaussianModelOptions o;
-      o.kappa = s.kappa;
-      if (!s.alpha.empty()) o.alpha = {s.alpha[0], s.alpha[1]};
-      return with_context("--kappa/--alpha", [&] { return Model(GaussianMeasurementModel(o)); });
-    }
-    case ModelKind::symmetric: {
-      SymmetricModelOptions o;
-      o.kappa = s.kappa;
-      o.symmetry_group = with_context("--symmetry-axis/--folds", [&] { return rotation_group(s.symmetry_axis, s.folds); });
-      o.alpha = s.alpha;
-      return with_context("--kappa/--alpha", [&] { return Model(SymmetricMeasurementModel(o)); });
-    }
-    case ModelKind::views: {
-      ViewModelOptions o;
-      o.directions = std::move(directions);
-      o.view_kappa = s.view_kappa;
-      return with_context("--view-kappa/--directions", [&] { return Model(ViewClassificationModel(o)); });
-    }
-  }
-  throw std::logic_error("unknown model");
 }
 
 /// The measurements, one per view, in the format the model reads.
@@ -395,88 +105,8 @@ BinghamMixture measurement_mixture(const Model& model, const Measurements& m, st
   return v.measurement_mixture(m.classifications.cameras[i], m.classifications.probabilities_of(i));
 }
 
-std::unique_ptr<OrientationFilter> make_filter(const Setup& s) {
-  if (s.filter == FilterKind::smc) {
-    SmcOptions o;
-    o.particles = s.particles;
-    o.seed = s.seed;
-    o.threads = s.threads;
-    return with_context("--particles", [&] { return std::unique_ptr<OrientationFilter>(std::make_unique<SmcFilter>(o)); });
-  }
-  MultiplyReduceOptions o;
-  o.n_max = s.n_max;
-  o.threads = s.threads;
-  return with_context("--nmax", [&] { return std::unique_ptr<OrientationFilter>(std::make_unique<MultiplyReduceFilter>(o)); });
-}
-
-// A stage time, or null for the stages the filter does not have (one key set for both filters).
-nlohmann::ordered_json stage(bool has, double seconds) { return has ? nlohmann::ordered_json(seconds) : nullptr; }
-
-nlohmann::ordered_json summary_json(const StepSummary& s, FilterKind filter, double map_seconds) {
-  const bool smc = filter == FilterKind::smc, mr = !smc;
-  nlohmann::ordered_json j;
-  j["step"] = s.step;
-  j["seconds"] = s.seconds;
-  j["weighting_seconds"] = stage(smc, s.weighting_seconds);
-  j["resampling_seconds"] = stage(smc, s.resampling_seconds);
-  j["fit_seconds"] = stage(smc, s.fit_seconds);
-  j["sampling_seconds"] = stage(smc, s.sampling_seconds);
-  j["product_seconds"] = stage(mr, s.product_seconds);
-  j["reduction_seconds"] = stage(mr, s.reduction_seconds);
-  j["map_seconds"] = map_seconds;
-  j["effective_sample_size"] = stage(smc, s.effective_sample_size);
-  j["components"] = s.components;
-  j["components_before_reduction"] = mr ? nlohmann::ordered_json(s.components_before_reduction) : nullptr;
-  j["threads_requested"] = s.threads_requested;
-  j["threads_used"] = s.threads_used;
-  return j;
-}
-
-// The summary of a baseline step: the same keys as the filters', those it has no counterpart for
-// null (no mixture, no thread arena: threads_requested null, threads_used 1).
-nlohmann::ordered_json baseline_summary_json(std::size_t step, double seconds, std::optional<double> map_seconds) {
-  nlohmann::ordered_json j;
-  j["step"] = step;
-  j["seconds"] = seconds;
-  for (const char* key : {"weighting_seconds", "resampling_seconds", "fit_seconds", "sampling_seconds",
-                          "product_seconds", "reduction_seconds"})
-    j[key] = nullptr;
-  j["map_seconds"] = map_seconds ? nlohmann::ordered_json(*map_seconds) : nullptr;
-  j["effective_sample_size"] = nullptr;
-  j["components"] = nullptr;
-  j["components_before_reduction"] = nullptr;
-  j["threads_requested"] = nullptr;
-  j["threads_used"] = 1;
-  return j;
-}
-
 double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-/// One view's output: the estimate, the log posterior density there (null for raw and average) and
-/// the step summary.
-struct ViewEstimate {
-  Quaternion q;
-  nlohmann::ordered_json log_density;
-  nlohmann::ordered_json summary;
-};
-
-// What sizes the run's memory (limits.hpp), known before the sequence is read.
-FuseSize fuse_size(const Setup& s, std::size_t directions) {
-  FuseSize size;
-  size.threads = s.threads;
-  size.method = s.filter == FilterKind::smc ? FuseMethod::smc
-                : s.filter == FilterKind::mr ? FuseMethod::mr
-                : s.filter == FilterKind::histogram ? FuseMethod::histogram
-                                                    : FuseMethod::baseline;
-  size.particles = s.particles;
-  size.n_max = s.n_max;
-  size.grid = s.grid;
-  size.components = s.model == ModelKind::gaussian    ? 2
-                    : s.model == ModelKind::symmetric ? static_cast<std::uint64_t>(s.folds) + 1
-                                                      : directions;
-  return size;
 }
 
 void run_fuse(const FuseArgs& args) {
@@ -499,7 +129,7 @@ void run_fuse(const FuseArgs& args) {
   }
   // Everything is built before the header is written, so that a bad setup writes nothing.
   std::optional<Model> model;
-  if (!model_free(setup.filter)) model.emplace(make_model(setup, std::move(directions)));
+  if (!model_free(setup.filter)) model.emplace(make_model(model_setup(setup, std::move(directions))));
   std::unique_ptr<OrientationFilter> filter;
   std::optional<HistogramFilter> histogram;
   if (setup.filter == FilterKind::histogram) {
@@ -507,7 +137,7 @@ void run_fuse(const FuseArgs& args) {
     o.rotations = setup.grid;
     histogram.emplace(o);  // o validated in parse_setup
   } else if (!model_free(setup.filter)) {
-    filter = make_filter(setup);
+    filter = make_filter(filter_setup(setup));
   }
   QuaternionAverage average;  // --filter average
   MapEstimator map_estimator{MapOptions{}};
@@ -515,7 +145,7 @@ void run_fuse(const FuseArgs& args) {
   oneapi::tbb::task_arena arena(setup.threads == 0 ? oneapi::tbb::task_arena::automatic : arena_threads(setup.threads));
 
   if (!setup.alpha_note.empty()) std::cerr << "bmm fuse: note: " << setup.alpha_note << '\n';
-  if (!args.json) write_stdout(setup.truth ? "view,w,x,y,z,error_deg\n" : "view,w,x,y,z\n");
+  write_header(args.json, setup.truth.has_value());
 
   const std::vector<Quaternion>& z = measurements.rotations.orientations;
   for (std::size_t i = 0; i < measurements.views.size(); ++i) {
@@ -566,25 +196,7 @@ void run_fuse(const FuseArgs& args) {
       // Lines already written stay; the error says where the sequence stopped.
       throw std::runtime_error("view " + std::to_string(view) + ": " + e.what());
     }
-    const Quaternion& q = out.q;
-    const double error = setup.truth ? angular_distance_deg(q, *setup.truth) : 0.0;
-    if (args.json) {
-      nlohmann::ordered_json j;
-      j["view"] = view;
-      j["w"] = q.w;
-      j["x"] = q.x;
-      j["y"] = q.y;
-      j["z"] = q.z;
-      if (setup.truth) j["error_deg"] = error;
-      j["log_density"] = std::move(out.log_density);
-      j["summary"] = std::move(out.summary);
-      write_stdout(j.dump() + "\n");
-    } else {
-      std::string line = std::to_string(view) + "," + format17(q.w) + "," + format17(q.x) + "," + format17(q.y) + "," +
-                         format17(q.z);
-      if (setup.truth) line += "," + format17(error);
-      write_stdout(line + "\n");
-    }
+    write_estimate(view, std::move(out), setup.truth, args.json);
   }
 }
 

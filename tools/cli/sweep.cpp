@@ -49,14 +49,6 @@ struct SweepArgs {
   std::string config, table, seed = "0", threads, csv, markdown, top;
 };
 
-Quaternion unit_quaternion(const std::vector<double>& v, const std::string& what) {
-  const Quaternion q(v[0], v[1], v[2], v[3]);
-  if (!is_unit(q))
-    throw std::invalid_argument(what + ": (w, x, y, z) has norm " + format_number(q.norm()) +
-                                "; expected a unit quaternion (within " + format_number(kUnitNormTolerance) + ")");
-  return q.normalized();
-}
-
 // The "orientation" of a truth.json written by `bmm synth valve|control|filter`.
 Quaternion read_truth_file(const std::string& path) {
   const Input input = read_input(path);

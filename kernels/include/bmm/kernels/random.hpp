@@ -13,6 +13,16 @@
 
 namespace bmm {
 
+/// splitmix64 (Steele, Lea and Flood 2014): a bijective 64-bit mix of z + 0x9E3779B97F4A7C15, the
+/// library's way of deriving independent seeds from (seed, index) pairs, e.g.
+/// splitmix64(splitmix64(seed ^ tag) + index).
+constexpr std::uint64_t splitmix64(std::uint64_t z) {
+  z += 0x9E3779B97F4A7C15ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
 /// Fills `out` with uniforms in (0, 1) (53 random bits each) from stream `stream` of `seed`.
 void fill_uniform(std::uint64_t seed, std::uint64_t stream, std::span<double> out);
 

@@ -1,0 +1,253 @@
+// bmm fuse: parsing and checking its flags (fuse_setup.hpp).
+#include "fuse_setup.hpp"
+
+#include "common.hpp"
+
+#include "bmm/kernels/normalizer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace bmm::cli::fuse {
+namespace {
+
+// A flag that would have no effect with the chosen filter / model is an error, not silently ignored.
+void reject(const std::string& value, const std::string& message) {
+  if (!value.empty()) throw std::invalid_argument(message);
+}
+
+// A comma-separated list of any length >= 1 (parse_numbers wants the count).
+std::vector<double> parse_list(const std::string& text, std::string_view flag) {
+  const std::size_t count = static_cast<std::size_t>(std::count(text.begin(), text.end(), ',')) + 1;
+  return parse_numbers(text, count, flag);
+}
+
+struct Alpha {
+  std::vector<double> values;
+  std::string note;  // non-empty if they were divided by their sum
+};
+
+// --alpha: `expected` weights >= 0. Within kProbabilitySumTolerance of 1 they go to the model as given
+// (it divides by the sum); within kAlphaRenormalizeTolerance they are divided here, with a note.
+Alpha parse_alpha(const std::string& text, std::size_t expected, std::string_view model_words) {
+  Alpha a{parse_list(text, "--alpha"), {}};
+  if (a.values.size() != expected)
+    throw std::invalid_argument("--alpha: expected " + std::to_string(expected) + " weights for " +
+                                std::string(model_words) + ", got " + std::to_string(a.values.size()));
+  double sum = 0;
+  for (std::size_t i = 0; i < a.values.size(); ++i) {
+    if (a.values[i] < 0)
+      throw std::invalid_argument("--alpha: item " + std::to_string(i + 1) + ": " + format_number(a.values[i]) +
+                                  " is negative (weights must be >= 0)");
+    sum += a.values[i];
+  }
+  const double off = std::abs(sum - 1);
+  // 1e-12 of slack: a sum typed as exactly 1.02 (0.99 + 0.03) rounds a few ulps above it.
+  if (off > kAlphaRenormalizeTolerance + 1e-12)
+    throw std::invalid_argument("--alpha: the weights sum to " + format_number(sum) + "; expected 1 (within " +
+                                format_number(kAlphaRenormalizeTolerance) + ")");
+  if (off > kProbabilitySumTolerance) {
+    for (double& v : a.values) v /= sum;
+    a.note = "--alpha sums to " + format_number(sum) + ", not 1: divided by the sum";
+  }
+  return a;
+}
+
+// The symmetric model's default alpha for an n-fold group: Table III's second vector
+// (.45, .15, .15, .15, .1) for n = 4, and in general .45 for the identity, .45 shared by the other
+// n - 1 rotations, .1 for the uniform component (n = 1: .9 and .1).
+std::vector<double> default_symmetric_alpha(std::size_t folds) {
+  std::vector<double> alpha(folds + 1);
+  alpha[0] = folds == 1 ? 0.9 : 0.45;
+  for (std::size_t j = 1; j < folds; ++j) alpha[j] = 0.45 / static_cast<double>(folds - 1);
+  alpha[folds] = 0.1;
+  return alpha;
+}
+
+// A model concentration (kappa, view_kappa): finite, < 0, >= kMinConcentration.
+double parse_concentration(const std::string& text, std::string_view flag, double fallback) {
+  if (text.empty()) return fallback;
+  const double k = parse_numbers(text, 1, flag)[0];
+  if (!(k < 0))
+    throw std::invalid_argument(std::string(flag) + ": " + format_number(k) +
+                                " must be < 0 (0 would be the uniform distribution)");
+  if (k < kMinConcentration)
+    throw std::invalid_argument(std::string(flag) + ": " + format_number(k) + " is below the supported range (>= " +
+                                format_number(kMinConcentration) + ")");
+  return k;
+}
+
+std::optional<Quaternion> parse_truth(const std::string& text) {
+  if (text.empty()) return std::nullopt;
+  return unit_quaternion(parse_numbers(text, 4, "--truth"), "--truth");
+}
+
+}  // namespace
+
+Setup parse_setup(const FuseArgs& args) {
+  Setup s;
+  require(args.sequence, "SEQUENCE.csv (the measurement sequence)");
+
+  const std::string filter = args.filter.empty() ? kDefaultFilter : args.filter;
+  if (filter == "smc") s.filter = FilterKind::smc;
+  else if (filter == "mr") s.filter = FilterKind::mr;
+  else if (filter == "raw") s.filter = FilterKind::raw;
+  else if (filter == "average") s.filter = FilterKind::average;
+  else if (filter == "histogram") s.filter = FilterKind::histogram;
+  else throw std::invalid_argument("--filter: '" + filter + "' is not one of smc, mr, raw, average, histogram");
+  s.filter_name = filter;
+  const std::string with_filter = "--filter " + filter;
+
+  if (model_free(s.filter)) {
+    // No likelihood, so nothing of a measurement model applies; a view classification measures no
+    // orientation that could be taken or averaged.
+    if (args.model == "views")
+      throw std::invalid_argument(with_filter + " needs rotation measurements; a view classification measures no "
+                                  "orientation (use --filter histogram, smc or mr with --model views)");
+    const std::string no_model = " does not apply to " + with_filter + " (it uses no measurement model)";
+    reject(args.model, "--model" + no_model);
+    reject(args.kappa, "--kappa" + no_model);
+    reject(args.alpha, "--alpha" + no_model);
+    reject(args.symmetry_axis, "--symmetry-axis" + no_model);
+    reject(args.folds, "--folds" + no_model);
+    reject(args.directions, "--directions" + no_model);
+    reject(args.view_kappa, "--view-kappa" + no_model);
+  } else if (args.model.empty()) {
+    throw std::invalid_argument("--model is required (one of gaussian, symmetric, views)");
+  }
+  if (is_baseline(s.filter)) {
+    reject(args.particles, "--particles applies to --filter smc only (M of SMC)");
+    reject(args.nmax, "--nmax applies to --filter mr only (N_max of multiply & reduce)");
+    reject(args.seed, "--seed does not apply to " + with_filter + " (it draws no random numbers)");
+    reject(args.threads, "--threads does not apply to " + with_filter + " (it runs on one thread)");
+  }
+  if (s.filter != FilterKind::histogram)
+    reject(args.grid, "--grid applies to --filter histogram only (the rotations of its grid)");
+  if (model_free(s.filter)) {
+    s.truth = parse_truth(args.truth);
+    return s;
+  }
+
+  if (args.model == "gaussian") s.model = ModelKind::gaussian;
+  else if (args.model == "symmetric") s.model = ModelKind::symmetric;
+  else if (args.model == "views") s.model = ModelKind::views;
+  else throw std::invalid_argument("--model: '" + args.model + "' is not one of gaussian, symmetric, views");
+
+  // Flags that would have no effect with this filter / model.
+  if (s.filter == FilterKind::smc) reject(args.nmax, "--nmax applies to --filter mr only (N_max of multiply & reduce)");
+  if (s.filter == FilterKind::mr) reject(args.particles, "--particles applies to --filter smc only (M of SMC)");
+  if (s.model != ModelKind::symmetric) {
+    reject(args.symmetry_axis, "--symmetry-axis applies to --model symmetric only");
+    reject(args.folds, "--folds applies to --model symmetric only");
+  }
+  if (s.model != ModelKind::views) {
+    reject(args.directions, "--directions applies to --model views only");
+    reject(args.view_kappa, "--view-kappa applies to --model views only");
+  } else {
+    reject(args.kappa, "--kappa does not apply to --model views (its concentration is --view-kappa)");
+    reject(args.alpha, "--alpha does not apply to --model views (the class probabilities weight its components)");
+    if (args.directions.empty())
+      throw std::invalid_argument("--directions DIRS.csv is required for --model views (the D training view "
+                                  "directions, CSV x,y,z)");
+  }
+
+  if (!args.seed.empty()) s.seed = parse_count(args.seed, "--seed");
+  if (!args.threads.empty()) s.threads = static_cast<int>(parse_count(args.threads, "--threads", kMaxThreads));
+  if (!args.particles.empty()) {
+    s.particles = static_cast<std::size_t>(parse_count(args.particles, "--particles", kMaxFuseParticles));
+    if (s.particles == 0) throw std::invalid_argument("--particles: must be >= 1");
+  }
+  if (!args.nmax.empty()) {
+    s.n_max = static_cast<std::size_t>(parse_count(args.nmax, "--nmax", kMaxFuseNmax));
+    if (s.n_max == 0) throw std::invalid_argument("--nmax: must be >= 1");
+  }
+  if (!args.grid.empty()) {
+    s.grid = static_cast<std::size_t>(parse_count(args.grid, "--grid", kMaxFuseGrid));
+    if (s.grid == 0) throw std::invalid_argument("--grid: must be >= 1");
+  }
+  s.truth = parse_truth(args.truth);
+
+  switch (s.model) {
+    case ModelKind::gaussian:
+      s.kappa = parse_concentration(args.kappa, "--kappa", kDefaultKappa);
+      if (!args.alpha.empty()) {
+        Alpha a = parse_alpha(args.alpha, 2, "--model gaussian (noise, outlier)");
+        s.alpha = std::move(a.values);
+        s.alpha_note = std::move(a.note);
+      }
+      break;
+    case ModelKind::symmetric: {
+      s.kappa = parse_concentration(args.kappa, "--kappa", kDefaultKappa);
+      if (!args.symmetry_axis.empty()) {
+        const std::vector<double> a = parse_numbers(args.symmetry_axis, 3, "--symmetry-axis");
+        s.symmetry_axis = {a[0], a[1], a[2]};
+        if (!is_direction(s.symmetry_axis))
+          throw std::invalid_argument("--symmetry-axis: the axis is zero (expected a non-zero vector x,y,z)");
+      }
+      if (!args.folds.empty()) {
+        s.folds = static_cast<int>(parse_count(args.folds, "--folds", kMaxFolds));
+        if (s.folds == 0) throw std::invalid_argument("--folds: must be >= 1");
+      }
+      const auto folds = static_cast<std::size_t>(s.folds);
+      if (!args.alpha.empty()) {
+        Alpha a = parse_alpha(args.alpha, folds + 1,
+                              "--model symmetric with --folds " + std::to_string(folds) +
+                                  " (one per rotation of the group, then the uniform component's)");
+        s.alpha = std::move(a.values);
+        s.alpha_note = std::move(a.note);
+      } else {
+        s.alpha = default_symmetric_alpha(folds);
+      }
+      break;
+    }
+    case ModelKind::views:
+      s.view_kappa = parse_concentration(args.view_kappa, "--view-kappa", kDefaultViewKappa);
+      break;
+  }
+  return s;
+}
+
+ModelSetup model_setup(const Setup& s, std::vector<Eigen::Vector3d> directions) {
+  ModelSetup m;
+  m.kind = s.model;
+  m.kappa = s.kappa;
+  m.alpha = s.alpha;
+  m.symmetry_axis = s.symmetry_axis;
+  m.folds = s.folds;
+  m.directions = std::move(directions);
+  m.view_kappa = s.view_kappa;
+  return m;
+}
+
+FilterSetup filter_setup(const Setup& s) {
+  FilterSetup f;
+  f.smc = s.filter == FilterKind::smc;
+  f.particles = s.particles;
+  f.n_max = s.n_max;
+  f.seed = s.seed;
+  f.threads = s.threads;
+  return f;
+}
+
+FuseSize fuse_size(const Setup& s, std::size_t directions) {
+  FuseSize size;
+  size.threads = s.threads;
+  size.method = s.filter == FilterKind::smc ? FuseMethod::smc
+                : s.filter == FilterKind::mr ? FuseMethod::mr
+                : s.filter == FilterKind::histogram ? FuseMethod::histogram
+                                                    : FuseMethod::baseline;
+  size.particles = s.particles;
+  size.n_max = s.n_max;
+  size.grid = s.grid;
+  size.components = s.model == ModelKind::gaussian    ? 2
+                    : s.model == ModelKind::symmetric ? static_cast<std::uint64_t>(s.folds) + 1
+                                                      : directions;
+  return size;
+}
+
+}  // namespace bmm::cli::fuse
