@@ -125,15 +125,63 @@ std::size_t choose_subset(Workspace& work, Workspace::Scratch& scratch, Quaterni
   return n_chosen;
 }
 
+/// Draws m entries (n = src.total > m samples) without weights: stratified ranks u_j n.
+void draw_unweighted(Workspace& work, const Blocks& src, std::size_t m, std::size_t b, RandomStream& rng) {
+  const std::size_t n = src.total;
+  std::size_t base = 0;  // rank of block b's first sample
+  for (std::size_t j = 0; j < m; ++j) {
+    const double u = (static_cast<double>(j) + rng.uniform()) / static_cast<double>(m);
+    const std::size_t target = std::min(n - 1, static_cast<std::size_t>(u * static_cast<double>(n)));
+    while (base + src.count[b] <= target) base += src.count[b++];
+    work.scoring_index[j] = b * kBlock + (target - base);
+    work.scoring_weight[j] = 1.0;
+  }
+}
+
+/// Draws m entries proportional to weight (stratified targets t_j = u_j src_weight), then merges
+/// the repeats of a sample into one entry; returns the number of entries.
+std::size_t draw_weighted(Workspace& work, const Blocks& src, double src_weight, std::size_t m, std::size_t b,
+                          RandomStream& rng) {
+  const std::size_t nb = src.count.size();
+  double base = 0;             // weight of the blocks before b
+  std::size_t i = b * kBlock;  // current sample: base + prefix[i] is the weight up to it
+  const double* prefix = src.prefix.data();
+  for (std::size_t j = 0; j < m; ++j) {
+    const double t = (static_cast<double>(j) + rng.uniform()) / static_cast<double>(m) * src_weight;
+    while (base + src.block_weight[b] <= t) {
+      std::size_t next = b + 1;
+      while (next < nb && src.count[next] == 0) ++next;
+      if (next == nb) break;  // rounding at the very end: stay in the last block
+      base += src.block_weight[b];
+      b = next;
+      i = b * kBlock;
+    }
+    // The first i with base + prefix[i] > t (or the block's last): base + prefix is nondecreasing.
+    i = first_prefix_above(prefix, i, b * kBlock + src.count[b], base, t);
+    work.scoring_index[j] = i;
+    work.scoring_weight[j] = 1.0;
+  }
+  // The draws are ascending in i: repeats of a sample are adjacent.
+  std::size_t k = 0;
+  for (std::size_t j = 0; j < m; ++j) {
+    if (k > 0 && work.scoring_index[j] == work.scoring_index[k - 1]) {
+      work.scoring_weight[k - 1] = std::min(kMaxScoringEntryWeight, work.scoring_weight[k - 1] + 1.0);
+    } else {
+      work.scoring_index[k] = work.scoring_index[j];
+      work.scoring_weight[k++] = 1.0;
+    }
+  }
+  return k;
+}
+
 }  // namespace
 
 /// Fills the scoring subset from `src`: all of it if it has at most m samples (with their weights,
 /// capped at kMaxScoringEntryWeight times their mean), else m stratified draws u_j = (j + U_j) / m
-/// with probability proportional to weight (weights then 1: the draw
-/// carries them). scoring_index holds each draw's position in src.
-/// Repeated draws of one sample (a heavy one: weight above src_weight / m) are merged into one
-/// entry, so that the subset's entries are distinct samples, of weight min(draws,
-/// kMaxScoringEntryWeight). Returns the subset size (entries).
+/// with probability proportional to weight (weights then 1: the draw carries them). scoring_index
+/// holds each draw's position in src. Repeated draws of one sample (a heavy one: weight above
+/// src_weight / m) are merged into one entry, so that the subset's entries are distinct samples,
+/// of weight min(draws, kMaxScoringEntryWeight). Returns the subset size (entries).
 std::size_t draw_scoring_subset(ConsensusWorkspace& work, const Blocks& src, double src_weight, std::size_t m,
                                 RandomStream& rng) {
   const std::size_t n = src.total, nb = src.count.size();
@@ -156,44 +204,9 @@ std::size_t draw_scoring_subset(ConsensusWorkspace& work, const Blocks& src, dou
     std::size_t b = 0;
     while (src.count[b] == 0) ++b;  // n > m > 0: some block holds samples
     if (src.w.empty()) {
-      std::size_t base = 0;  // rank of block b's first sample
-      for (std::size_t j = 0; j < m; ++j) {
-        const double u = (static_cast<double>(j) + rng.uniform()) / static_cast<double>(m);
-        const std::size_t target = std::min(n - 1, static_cast<std::size_t>(u * static_cast<double>(n)));
-        while (base + src.count[b] <= target) base += src.count[b++];
-        work.scoring_index[j] = b * kBlock + (target - base);
-        work.scoring_weight[j] = 1.0;
-      }
+      draw_unweighted(work, src, m, b, rng);
     } else {
-      double base = 0;             // weight of the blocks before b
-      std::size_t i = b * kBlock;  // current sample: base + prefix[i] is the weight up to it
-      const double* prefix = src.prefix.data();
-      for (std::size_t j = 0; j < m; ++j) {
-        const double t = (static_cast<double>(j) + rng.uniform()) / static_cast<double>(m) * src_weight;
-        while (base + src.block_weight[b] <= t) {
-          std::size_t next = b + 1;
-          while (next < nb && src.count[next] == 0) ++next;
-          if (next == nb) break;  // rounding at the very end: stay in the last block
-          base += src.block_weight[b];
-          b = next;
-          i = b * kBlock;
-        }
-        // The first i with base + prefix[i] > t (or the block's last): base + prefix is nondecreasing.
-        i = first_prefix_above(prefix, i, b * kBlock + src.count[b], base, t);
-        work.scoring_index[j] = i;
-        work.scoring_weight[j] = 1.0;
-      }
-      // The draws are ascending in i: repeats of a sample are adjacent.
-      std::size_t k = 0;
-      for (std::size_t j = 0; j < m; ++j) {
-        if (k > 0 && work.scoring_index[j] == work.scoring_index[k - 1]) {
-          work.scoring_weight[k - 1] = std::min(kMaxScoringEntryWeight, work.scoring_weight[k - 1] + 1.0);
-        } else {
-          work.scoring_index[k] = work.scoring_index[j];
-          work.scoring_weight[k++] = 1.0;
-        }
-      }
-      size = k;
+      size = draw_weighted(work, src, src_weight, m, b, rng);
       work.scoring_index.resize(size);
       work.scoring_weight.resize(size);
     }

@@ -12,33 +12,13 @@
 namespace bmm::fit_impl {
 namespace {
 
-/// Block b of `src`: its inliers' moments and outlier weight into work.blocks[b], its outliers to
-/// the same block of `dst`.
-void classify_block(ConsensusWorkspace& work, const Blocks& src, bool weighted,
-                    const QuadraticFormCoefficients<double>& coef, double tau, BlockBuffer& dst, std::size_t b) {
+/// Block b's outliers (l[j] <= threshold; n_in inliers among its count) to the same block of
+/// `dst`, with their weights and running sums; sets dst's count and weight of the block and
+/// returns that weight.
+double move_outliers(const Blocks& src, bool weighted, std::size_t b, const double* l, double threshold,
+                     std::size_t n_in, BlockBuffer& dst) {
   const std::size_t begin = b * kBlock, count = src.count[b];
-  if (count == 0) return;
-  ConsensusWorkspace::Scratch& scratch = work.local();
-  scratch.log_density.resize(kBlock);
-  scratch.factor.resize(kBlock);
   const QuaternionSpan<double> qb = src.q.subspan(begin, count);
-  bingham_log_density<double>(coef, qb, std::span<double>(scratch.log_density.data(), count));
-  const double* l = scratch.log_density.data();
-  double* f = scratch.factor.data();
-  const double threshold = tau;  // a local: stores through f cannot change it, so the loops vectorize
-  std::size_t n_in = 0;
-  if (weighted) {
-    const double* wi = src.w.data() + begin;
-    for (std::size_t j = 0; j < count; ++j) {
-      f[j] = l[j] > threshold ? wi[j] : 0.0;
-      n_in += l[j] > threshold;
-    }
-  } else {
-    for (std::size_t j = 0; j < count; ++j) {
-      f[j] = l[j] > threshold ? 1.0 : 0.0;
-      n_in += l[j] > threshold;
-    }
-  }
   // Outliers to the next buffer: a plain copy when the block has no inlier (blocks of other
   // components), nothing when it has no outlier, else a branch-free compaction (every sample
   // is written to the next outlier slot k <= begin + j, which advances only past outliers).
@@ -84,6 +64,37 @@ void classify_block(ConsensusWorkspace& work, const Blocks& src, bool weighted,
   }
   dst.count[b] = k - begin;
   dst.block_weight[b] = outlier_weight;
+  return outlier_weight;
+}
+
+/// Block b of `src`: its inliers' moments and outlier weight into work.blocks[b], its outliers to
+/// the same block of `dst`.
+void classify_block(ConsensusWorkspace& work, const Blocks& src, bool weighted,
+                    const QuadraticFormCoefficients<double>& coef, double tau, BlockBuffer& dst, std::size_t b) {
+  const std::size_t begin = b * kBlock, count = src.count[b];
+  if (count == 0) return;
+  ConsensusWorkspace::Scratch& scratch = work.local();
+  scratch.log_density.resize(kBlock);
+  scratch.factor.resize(kBlock);
+  const QuaternionSpan<double> qb = src.q.subspan(begin, count);
+  bingham_log_density<double>(coef, qb, std::span<double>(scratch.log_density.data(), count));
+  const double* l = scratch.log_density.data();
+  double* f = scratch.factor.data();
+  const double threshold = tau;  // a local: stores through f cannot change it, so the loops vectorize
+  std::size_t n_in = 0;
+  if (weighted) {
+    const double* wi = src.w.data() + begin;
+    for (std::size_t j = 0; j < count; ++j) {
+      f[j] = l[j] > threshold ? wi[j] : 0.0;
+      n_in += l[j] > threshold;
+    }
+  } else {
+    for (std::size_t j = 0; j < count; ++j) {
+      f[j] = l[j] > threshold ? 1.0 : 0.0;
+      n_in += l[j] > threshold;
+    }
+  }
+  const double outlier_weight = move_outliers(src, weighted, b, l, threshold, n_in, dst);
   ConsensusWorkspace::BlockResult& r = work.blocks[b];
   accumulate_moments(qb, scratch.factor.data(), r.inliers);
   r.outlier_weight = outlier_weight;

@@ -127,6 +127,7 @@ bool start_parameters(const BinghamMixture& initial, QuaternionSpan<double> samp
 /// One block's E-step and the M-step's sums of it: per component its responsibility-weighted
 /// moments (11 entries from out[11 c]), then the uniform component's responsibility sum and the
 /// weighted log-likelihood.
+// Longer than a screen: the E-step and the M-step's sums are one pass over the block's registers.
 void e_step_block(EmWorkspace& work, const Source& src, std::size_t n, std::size_t b,
                   const std::vector<QuadraticFormCoefficients<double>>& coef, double log_u, bool has_uniform,
                   std::size_t stride) {

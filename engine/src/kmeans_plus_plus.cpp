@@ -9,15 +9,13 @@
 
 namespace bmm::fit_impl {
 
-/// k-means++ seeding (Arthur & Vassilvitskii 2007) on a stratified subsample with the sign-free
-/// distance d(q, c) = 1 - (q . c)^2 = sin^2 of half the rotation angle between q and c, which plays
-/// the role of the squared distance: each new centre is drawn with probability proportional to
-/// w_j min_c d(q_j, c). One hard assignment to the nearest centre, then an ML fit per cluster.
-BinghamMixture kmeans_plus_plus(EmWorkspace& work, const Source& src, double total_weight, const EmOptions& o,
-                                std::uint64_t seed, int restart) {
+namespace {
+
+/// The subsample into work.subsample[0, m): all samples if few, else stratified draws proportional
+/// to weight; returns m.
+std::size_t draw_subsample(EmWorkspace& work, const Source& src, double total_weight, const EmOptions& o,
+                           RandomStream& rng) {
   const std::size_t n = src.size();
-  RandomStream rng(seed, kEmStreamBase + static_cast<std::uint64_t>(restart));
-  // Subsample: all samples if few, else stratified draws proportional to weight.
   const std::size_t m = std::min(n, o.init_samples);
   if (work.subsample.size() < m) work.subsample.resize(m);
   work.subsample_weight.resize(m);
@@ -37,7 +35,12 @@ BinghamMixture kmeans_plus_plus(EmWorkspace& work, const Source& src, double tot
       work.subsample_weight[j] = 1.0;
     }
   }
-  const QuaternionSpan<double> S = work.subsample.view().subspan(0, m);
+  return m;
+}
+
+/// k-means++ centres among the subsample S (weights work.subsample_weight), at most o.components.
+std::vector<Quaternion> seed_centres(EmWorkspace& work, QuaternionSpan<double> S, const EmOptions& o, RandomStream& rng) {
+  const std::size_t m = S.size();
   auto draw = [&](const std::vector<double>& mass) {
     double total = 0;
     for (double v : mass) total += v;
@@ -62,6 +65,13 @@ BinghamMixture kmeans_plus_plus(EmWorkspace& work, const Source& src, double tot
       mass[i] = work.subsample_weight[i] * work.distance[i];
     }
   }
+  return centres;
+}
+
+/// One hard assignment of the subsample to its nearest centre: the clusters' moments.
+std::vector<Moments> assign_to_centres(const EmWorkspace& work, QuaternionSpan<double> S,
+                                       const std::vector<Quaternion>& centres) {
+  const std::size_t m = S.size();
   std::vector<Moments> clusters(centres.size());
   for (std::size_t i = 0; i < m; ++i) {
     std::size_t best = 0;
@@ -81,6 +91,22 @@ BinghamMixture kmeans_plus_plus(EmWorkspace& work, const Source& src, double tot
     clusters[best].weight += f;
     clusters[best].count += f > 0;
   }
+  return clusters;
+}
+
+}  // namespace
+
+/// k-means++ seeding (Arthur & Vassilvitskii 2007) on a stratified subsample with the sign-free
+/// distance d(q, c) = 1 - (q . c)^2 = sin^2 of half the rotation angle between q and c, which plays
+/// the role of the squared distance: each new centre is drawn with probability proportional to
+/// w_j min_c d(q_j, c). One hard assignment to the nearest centre, then an ML fit per cluster.
+BinghamMixture kmeans_plus_plus(EmWorkspace& work, const Source& src, double total_weight, const EmOptions& o,
+                                std::uint64_t seed, int restart) {
+  RandomStream rng(seed, kEmStreamBase + static_cast<std::uint64_t>(restart));
+  const std::size_t m = draw_subsample(work, src, total_weight, o, rng);
+  const QuaternionSpan<double> S = work.subsample.view().subspan(0, m);
+  const std::vector<Quaternion> centres = seed_centres(work, S, o, rng);
+  const std::vector<Moments> clusters = assign_to_centres(work, S, centres);
   std::vector<double> weights;
   std::vector<Bingham> components;
   for (const Moments& c : clusters) {

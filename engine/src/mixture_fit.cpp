@@ -22,6 +22,29 @@ using detail::format_number;
 
 namespace fit_impl {
 
+namespace {
+
+/// Throws the error of the first bad sample or weight from index `first` on (there is one).
+[[noreturn]] void throw_first_bad(const std::string& prefix, QuaternionSpan<double> q, std::span<const double> weights,
+                                  std::size_t first, double lo, double hi) {
+  const auto f = [&prefix] { return prefix; };
+  for (std::size_t i = first;; ++i) {
+    const Quaternion s = q[i];
+    const double n2 = s.squared_norm();
+    if (!(n2 >= lo && n2 <= hi))
+      throw std::invalid_argument(f() + "sample " + std::to_string(i) + " = (" + format_number(s.w) + ", " +
+                                  format_number(s.x) + ", " + format_number(s.y) + ", " + format_number(s.z) +
+                                  ") is not a unit quaternion (|q| = " + format_number(std::sqrt(n2)) +
+                                  ", expected within " + format_number(kUnitNormTolerance, 3) + " of 1)");
+    const double w = weights.empty() ? 1.0 : weights[i];
+    if (!(w >= 0 && w <= std::numeric_limits<double>::max()))
+      throw std::invalid_argument(f() + "weight " + std::to_string(i) + " = " + format_number(w) +
+                                  " (expected finite and >= 0)");
+  }
+}
+
+}  // namespace
+
 InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<const double> weights,
                          std::vector<InputBlock>& blocks, std::vector<double>* block_weights, double* prefix) {
   const std::size_t n = q.size();
@@ -66,21 +89,7 @@ InputInfo validate_input(const char* where, QuaternionSpan<double> q, std::span<
   });
   InputInfo info;
   for (std::size_t b = 0; b < nb; ++b) {
-    if (blocks[b].bad > 0) {
-      for (std::size_t i = b * kBlock;; ++i) {
-        const Quaternion s = q[i];
-        const double n2 = s.squared_norm();
-        if (!(n2 >= lo && n2 <= hi))
-          throw std::invalid_argument(f() + "sample " + std::to_string(i) + " = (" + format_number(s.w) + ", " +
-                                      format_number(s.x) + ", " + format_number(s.y) + ", " + format_number(s.z) +
-                                      ") is not a unit quaternion (|q| = " + format_number(std::sqrt(n2)) +
-                                      ", expected within " + format_number(kUnitNormTolerance, 3) + " of 1)");
-        const double w = weights.empty() ? 1.0 : weights[i];
-        if (!(w >= 0 && w <= std::numeric_limits<double>::max()))
-          throw std::invalid_argument(f() + "weight " + std::to_string(i) + " = " + format_number(w) +
-                                      " (expected finite and >= 0)");
-      }
-    }
+    if (blocks[b].bad > 0) throw_first_bad(f(), q, weights, b * kBlock, lo, hi);
     info.positive += blocks[b].positive;
     info.duplicates += blocks[b].duplicates;
     info.total_weight += blocks[b].weight;

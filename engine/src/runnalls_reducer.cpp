@@ -174,10 +174,72 @@ std::size_t front_candidates(RunnallsTable& w) {
   return kept;
 }
 
+/// One level of the batch's refinement: each pending pair's key to its next level (curvature
+/// bound, Jensen-Shannon bound, exact cost); returns how many stay pending (not exact and not behind
+/// `threshold`), kept at the front of w.pending.
+std::size_t refine_level(RunnallsTable& w, std::size_t pending, const RunnallsTable::Candidate& threshold,
+                         const FitOptions& fit) {
+  const std::size_t n = w.n;
+  std::size_t n_js = 0, n_exact = 0;
+  for (std::size_t r = 0; r < pending; ++r) {
+    const std::uint32_t k = w.pending[r];
+    const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+    const std::size_t id = static_cast<std::size_t>(a) * n + b;
+    if (w.level[id] == 0) {  // the curvature bound
+      w.set_key(a, b, w.lower[id] = std::max(w.lower[id], w.curvature(a, b) - w.margin(a, b)));
+      w.level[id] = 1;
+      ++w.batch[k].bounds;
+    } else if (w.level[id] == 1) {  // the Jensen-Shannon bound: eigenvalues of (A_a + A_b) / 2
+      w.js_job[n_js] = k;
+      w.js_matrix[n_js++] = 0.5 * (w.parameter[a] + w.parameter[b]);
+    } else {  // the exact cost: eigenvalues of the merged scatter
+      w.exact_job[n_exact] = k;
+      w.exact_matrix[n_exact++] = merged_scatter(w.weight[a], w.scatter[a], w.weight[b], w.scatter[b]);
+    }
+  }
+  for (std::size_t r = 0; r < n_js; ++r) w.level_matrix[r] = w.js_matrix[r].data();
+  for (std::size_t r = 0; r < n_exact; ++r) w.level_matrix[n_js + r] = w.exact_matrix[r].data();
+  eigenvalues_symmetric_4x4(w.level_matrix.data(), n_js + n_exact, w.level_eigen[0].data());
+  const Eigen::Vector4d* js_eigen = w.level_eigen.data();
+  const Eigen::Vector4d* exact_eigen = w.level_eigen.data() + n_js;
+  for (std::size_t r = 0; r < n_js; ++r) {
+    const std::uint32_t k = w.js_job[r];
+    const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+    const std::size_t id = static_cast<std::size_t>(a) * n + b;
+    const double bound = jensen_shannon_from_eigenvalues(w.view(a), w.view(b), js_eigen[r]) - w.margin(a, b);
+    w.set_key(a, b, w.lower[id] = std::max(w.lower[id], bound));
+    w.level[id] = 2;
+    ++w.batch[k].bounds;
+  }
+  // The fits serially: a level has a few (at most kBatch), each too short to be worth
+  // handing to another thread.
+  for (std::size_t r = 0; r < n_exact; ++r) {
+    const std::uint32_t k = w.exact_job[r];
+    const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+    w.exact_result[r] = pair_cost_from_eigenvalues(w.weight[a], w.entropy[a], w.weight[b], w.entropy[b], exact_eigen[r], fit);
+  }
+  for (std::size_t r = 0; r < n_exact; ++r) {  // the table (and its row minima) serially
+    const std::uint32_t k = w.exact_job[r];
+    const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+    const std::size_t id = static_cast<std::size_t>(a) * n + b;
+    const PairCost& c = w.exact_result[r];
+    if (!c.clamped) w.lower[id] = std::max(w.lower[id], c.cost - w.margin(a, b));
+    w.set_key(a, b, c.cost);
+    w.level[id] = Workspace::kExact;
+    ++w.batch[k].exact;
+  }
+  std::size_t next = 0;
+  for (std::size_t r = 0; r < pending; ++r) {
+    const std::uint32_t k = w.pending[r];
+    const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
+    if (w.level[w.at(a, b)] != Workspace::kExact && !Workspace::before(threshold, {w.full(a, b), a, b})) w.pending[next++] = k;
+  }
+  return next;
+}
+
 /// Refines the bounds among the first `kept` candidates that come before the first exact cost.
 /// Returns false when there is none (top[0] is then an exact cost: the next merge).
 bool refine_front(RunnallsTable& w, std::size_t kept, const FitOptions& fit, ReductionSummary& summary) {
-  const std::size_t n = w.n;
   const Workspace::Candidate* top = w.top.data();
   w.batch.clear();
   std::size_t k_next = 0;  // the first candidate not refined: refining a pair past it is enough
@@ -190,67 +252,11 @@ bool refine_front(RunnallsTable& w, std::size_t kept, const FitOptions& fit, Red
   if (!w.batch.empty()) {
     // Each pair refined until exact or behind `threshold` (then it would not come to the front
     // next), level by level over the batch, so that the eigenvalue problems of a level are solved
-    // Batch::size at a time; the concentration fits of the exact costs are TBB-parallel (distinct
-    // pairs: no races). Which pairs are refined, and how far, depends on the keys alone.
+    // a SIMD register at a time; the concentration fits of the exact costs serially. Which pairs
+    // are refined, and how far, depends on the keys alone.
     std::size_t pending = w.batch.size();
     for (std::size_t k = 0; k < pending; ++k) w.pending[k] = static_cast<std::uint32_t>(k);
-    while (pending > 0) {
-      std::size_t n_js = 0, n_exact = 0;
-      for (std::size_t r = 0; r < pending; ++r) {
-        const std::uint32_t k = w.pending[r];
-        const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
-        const std::size_t id = static_cast<std::size_t>(a) * n + b;
-        if (w.level[id] == 0) {  // the curvature bound
-          w.set_key(a, b, w.lower[id] = std::max(w.lower[id], w.curvature(a, b) - w.margin(a, b)));
-          w.level[id] = 1;
-          ++w.batch[k].bounds;
-        } else if (w.level[id] == 1) {  // the Jensen-Shannon bound: eigenvalues of (A_a + A_b) / 2
-          w.js_job[n_js] = k;
-          w.js_matrix[n_js++] = 0.5 * (w.parameter[a] + w.parameter[b]);
-        } else {  // the exact cost: eigenvalues of the merged scatter
-          w.exact_job[n_exact] = k;
-          w.exact_matrix[n_exact++] = merged_scatter(w.weight[a], w.scatter[a], w.weight[b], w.scatter[b]);
-        }
-      }
-      for (std::size_t r = 0; r < n_js; ++r) w.level_matrix[r] = w.js_matrix[r].data();
-      for (std::size_t r = 0; r < n_exact; ++r) w.level_matrix[n_js + r] = w.exact_matrix[r].data();
-      eigenvalues_symmetric_4x4(w.level_matrix.data(), n_js + n_exact, w.level_eigen[0].data());
-      const Eigen::Vector4d* js_eigen = w.level_eigen.data();
-      const Eigen::Vector4d* exact_eigen = w.level_eigen.data() + n_js;
-      for (std::size_t r = 0; r < n_js; ++r) {
-        const std::uint32_t k = w.js_job[r];
-        const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
-        const std::size_t id = static_cast<std::size_t>(a) * n + b;
-        const double bound = jensen_shannon_from_eigenvalues(w.view(a), w.view(b), js_eigen[r]) - w.margin(a, b);
-        w.set_key(a, b, w.lower[id] = std::max(w.lower[id], bound));
-        w.level[id] = 2;
-        ++w.batch[k].bounds;
-      }
-      // The fits serially: a level has a few (at most kBatch), each too short to be worth
-      // handing to another thread.
-      for (std::size_t r = 0; r < n_exact; ++r) {
-        const std::uint32_t k = w.exact_job[r];
-        const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
-        w.exact_result[r] = pair_cost_from_eigenvalues(w.weight[a], w.entropy[a], w.weight[b], w.entropy[b], exact_eigen[r], fit);
-      }
-      for (std::size_t r = 0; r < n_exact; ++r) {  // the table (and its row minima) serially
-        const std::uint32_t k = w.exact_job[r];
-        const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
-        const std::size_t id = static_cast<std::size_t>(a) * n + b;
-        const PairCost& c = w.exact_result[r];
-        if (!c.clamped) w.lower[id] = std::max(w.lower[id], c.cost - w.margin(a, b));
-        w.set_key(a, b, c.cost);
-        w.level[id] = Workspace::kExact;
-        ++w.batch[k].exact;
-      }
-      std::size_t next = 0;
-      for (std::size_t r = 0; r < pending; ++r) {
-        const std::uint32_t k = w.pending[r];
-        const std::uint32_t a = w.batch[k].a, b = w.batch[k].b;
-        if (w.level[w.at(a, b)] != Workspace::kExact && !Workspace::before(threshold, {w.full(a, b), a, b})) w.pending[next++] = k;
-      }
-      pending = next;
-    }
+    while (pending > 0) pending = refine_level(w, pending, threshold, fit);
     for (const Workspace::Job& job : w.batch) {
       summary.cost_evaluations += job.exact;
       summary.bound_evaluations += job.bounds;
@@ -262,44 +268,13 @@ bool refine_front(RunnallsTable& w, std::size_t kept, const FitOptions& fit, Red
   return false;
 }
 
-/// Merges the pair top[0] (an exact cost) and updates the table. Returns false after the last
-/// merge (at most n_max slots left; the table is then not updated).
-bool merge_front(RunnallsTable& w, std::size_t n_max, const FitOptions& fit, std::size_t grain_size,
-                 std::span<std::uint32_t> assignment, ReductionSummary& summary) {
+/// After the merge of b into a: row a's keys, the larger of the merge rule's bound (w.fresh, by
+/// live position) and the new curvature bound, each less the margin; then every row minimum that
+/// row a or the death of b changes.
+void update_merged_row(RunnallsTable& w, std::uint32_t a, std::uint32_t b, std::size_t grain_size,
+                       ReductionSummary& summary) {
   const std::size_t n = w.n;
-  const Workspace::Candidate* top = w.top.data();
-  const std::uint32_t a = top[0].a, b = top[0].b;  // exact: the next merge
-  const double c = top[0].key;
-
-  // Merge b into a: the moment match, then the fitted Bingham's own scatter and entropy, so that
-  // later costs are exact KL sums for the component the mixture actually holds.
-  const Bingham merged = fit_bingham(merged_scatter(w.weight[a], w.scatter[a], w.weight[b], w.scatter[b]), fit);
-  const double w_ab = w.weight[a] + w.weight[b];
-  w.live.erase(std::find(w.live.begin(), w.live.end(), b));
-  for (std::uint32_t& slot : assignment)
-    if (slot == b) slot = a;
-  ++summary.merges;
-  summary.total_cost += c;
-  summary.final_cost = c;
   const std::size_t L = w.live.size();
-  if (L <= n_max) {  // no costs needed after the last merge
-    w.set_slot(a, w_ab, merged);
-    w.weight[b] = 0;
-    return false;
-  }
-
-  // cost(a', t) >= max(cost(a, t), cost(b, t)) - c from the old a's and b's lower bounds, lowered
-  // by the margin.
-  w.fresh.resize(L);
-  for (std::size_t k = 0; k < L; ++k) {
-    const std::uint32_t t = w.live[k];
-    w.fresh[k] = t == a ? 0.0 : std::max(w.lower[w.at(a, t)], w.lower[w.at(b, t)]) - c;
-  }
-  w.set_slot(a, w_ab, merged);
-  w.weight[b] = 0;
-  w.kill(b);
-  w.remove_live_fields(b);
-  w.copy_fields(a, w.position_of[a]);
   // With the new pair's curvature bound (cheap in SIMD; computed now rather than when the pair
   // comes to the front: refining one at a time costs two row scans per pair), against every live
   // slot (compacted fields; a's bound against itself is not used).
@@ -335,6 +310,46 @@ bool merge_front(RunnallsTable& w, std::size_t n_max, const FitOptions& fit, std
     }
   }
   w.rescan(a);
+}
+
+/// Merges the pair top[0] (an exact cost) and updates the table. Returns false after the last
+/// merge (at most n_max slots left; the table is then not updated).
+bool merge_front(RunnallsTable& w, std::size_t n_max, const FitOptions& fit, std::size_t grain_size,
+                 std::span<std::uint32_t> assignment, ReductionSummary& summary) {
+  const Workspace::Candidate* top = w.top.data();
+  const std::uint32_t a = top[0].a, b = top[0].b;  // exact: the next merge
+  const double c = top[0].key;
+
+  // Merge b into a: the moment match, then the fitted Bingham's own scatter and entropy, so that
+  // later costs are exact KL sums for the component the mixture actually holds.
+  const Bingham merged = fit_bingham(merged_scatter(w.weight[a], w.scatter[a], w.weight[b], w.scatter[b]), fit);
+  const double w_ab = w.weight[a] + w.weight[b];
+  w.live.erase(std::find(w.live.begin(), w.live.end(), b));
+  for (std::uint32_t& slot : assignment)
+    if (slot == b) slot = a;
+  ++summary.merges;
+  summary.total_cost += c;
+  summary.final_cost = c;
+  const std::size_t L = w.live.size();
+  if (L <= n_max) {  // no costs needed after the last merge
+    w.set_slot(a, w_ab, merged);
+    w.weight[b] = 0;
+    return false;
+  }
+
+  // cost(a', t) >= max(cost(a, t), cost(b, t)) - c from the old a's and b's lower bounds, lowered
+  // by the margin.
+  w.fresh.resize(L);
+  for (std::size_t k = 0; k < L; ++k) {
+    const std::uint32_t t = w.live[k];
+    w.fresh[k] = t == a ? 0.0 : std::max(w.lower[w.at(a, t)], w.lower[w.at(b, t)]) - c;
+  }
+  w.set_slot(a, w_ab, merged);
+  w.weight[b] = 0;
+  w.kill(b);
+  w.remove_live_fields(b);
+  w.copy_fields(a, w.position_of[a]);
+  update_merged_row(w, a, b, grain_size, summary);
   return true;
 }
 

@@ -134,9 +134,8 @@ class MixtureFitter {
   }
 
   /// Optional: allocates (and touches) the work space for fits of up to max_samples samples, so that
-  /// the first fit does not pay for it (measured here: a fitter's first fit of 100k samples takes
-  /// 6-9 ms more than later ones, page faults of its ~7 MB of buffers). Later fits of up to that many
-  /// samples then reuse it.
+  /// the first fit does not pay for it (the page faults of its buffers). Later fits of up to that
+  /// many samples then reuse it.
   virtual void reserve(std::size_t max_samples, bool weighted = false) = 0;
 
   /// What the last fit() did (all zero before the first).
@@ -145,42 +144,38 @@ class MixtureFitter {
   virtual const char* name() const = 0;
 };
 
-/// Constants of the greedy sample consensus. [Glover's value] where ours differs, and why.
-/// "Measured" below: runs that did not return the true number of components, 40 seeds (100 for the
-/// defaults, which had none) of four generated sets: tests/test_mixture_fit.cpp's 3-component
-/// mixture with and without 10% outliers (30k samples), and a 4-fold symmetric mixture, K = -120 and
-/// -60 isotropic, modes 90 deg apart about one axis, weights 0.4/0.3/0.2/0.1, 5% outliers (100k);
-/// the table is in docs/mixture-fit.md.
+/// Constants of the greedy sample consensus. [Glover's value] where ours differs, and why. The
+/// failure counts behind the choices (runs that did not return the true number of components on
+/// four generated sets) are tabulated in docs/mixture-fit.md.
 struct SampleConsensusOptions {
   /// Candidates per round [100]. With local subsets (neighborhood > 0) nearly every candidate lies
   /// in a single component, so the trials only have to hit a good one: a component holding a share e
   /// of the remaining samples gets no seed in 16 trials with probability (1 - e)^16 (2.8% at e = 0.2)
-  /// and is then found in a later round (measured: no failure with 8 or 16; 16 for margin, at ~10 us
-  /// a trial). In [1, 65535].
+  /// and is then found in a later round (docs/mixture-fit.md: no failure with 8 or 16; 16 for
+  /// margin). In [1, 65535].
   int trials_per_round = 16;
   /// Samples per random subset [4, the minimal one]: at most this many (all of a smaller scoring
   /// subset), at least 4 distinct, the fewest with a full-rank 4 x 4 scatter. Why 16: the scatter of
   /// 4 samples is a Wishart matrix with 4 degrees of freedom in the 3 tangent directions, so its
-  /// small eigenvalues scatter over orders of magnitude (measured: 4-point candidates with one
-  /// concentration clamped at -1e5 and another at -12 in one and the same component); such needles
-  /// score by luck, and an elongated one that reaches a second component can win and grow into a
-  /// merge (measured with 4-point subsets: 3 of 399 fits of the benchmark's 4-fold set merged two
-  /// components; with 16, none). In [4, 256].
+  /// small eigenvalues scatter over orders of magnitude (one concentration at the -1e5 clamp and
+  /// another at -12 in one and the same component); such needles score by luck, and an elongated
+  /// one that reaches a second component can win and grow into a merge (docs/mixture-fit.md: merges
+  /// with 4-point subsets, none with 16). In [4, 256].
   int subset_size = 16;
   /// 0: Glover's subsets, drawn uniformly from all remaining samples. k > 0: NAPSAC-style local
   /// subsets, a random seed sample and subset_size - 1 others drawn from its k nearest (largest
   /// (q . q')^2) in the scoring subset. Why: a uniform subset lies in one component with
   /// probability sum_c e_c^subset_size — 1/27 for three equal components with 4 samples, 1/64 for
   /// four — so 100 uniform trials miss a pure subset 2% and 21% of the time and fit one Bingham
-  /// across components (measured with uniform 4-sample subsets: wrong in 30-38 of 40 runs per set),
-  /// while a local subset is pure when its seed's component has more than k samples in the scoring
+  /// across components (docs/mixture-fit.md: uniform 4-sample subsets fail on most runs), while a
+  /// local subset is pure when its seed's component has more than k samples in the scoring
   /// subset. 32 of 1024 is a 3% neighbourhood; smaller components are found in later rounds, when
   /// their share has grown.
   /// 0 or in [subset_size - 1, scoring_samples - 1].
   int neighborhood = 32;
   /// Remaining samples each candidate is scored on, drawn stratified (probability proportional to
   /// weight) each round; all remaining samples when fewer [all]. Scoring on all 100k samples costs
-  /// trials x 100k densities per round (Glover's 160-360 ms); 1024 estimate a component's share e
+  /// trials x 100k densities per round; 1024 estimate a component's share e
   /// with standard error sqrt(e (1 - e) / 1024) <= 0.016, enough to rank candidates, while the
   /// accepted component's weight and fit use all samples. In [64, 2^24].
   std::size_t scoring_samples = 1024;
@@ -199,24 +194,22 @@ struct SampleConsensusOptions {
   /// uniform level prefers one broad Bingham spanning several clusters to any one cluster (for
   /// the 4-fold mixture: a great circle with mean log-density ~0.8 over 95% of the samples beats a
   /// K = -120 cluster with ~3.3 over 40% unless tau_s > -1.0), and the greedy then keeps the merge
-  /// (measured with score margin 0: 11-22 of 40 runs merged on the sets with outliers). At +3
+  /// (docs/mixture-fit.md: score margin 0 merges on the sets with outliers). At +3
   /// (densities above 20x uniform) compact candidates win, while a K = (-27, -27, -27) component,
   /// the broadest of the paper's measurement models, still has 83% of its mass above tau_s. Finite.
   double score_log_margin = 3.0;
   /// Refinement passes of every candidate before it is scored (refit on its inliers in the scoring
-  /// subset, ~6 us a pass) [0]. Local subsets are too concentrated (the 32 nearest samples are the
-  /// core of their component) and a pass roughly doubles their radius; the finalists' refinement
-  /// below makes this unnecessary (measured: no failure in 100 runs of each set either way, at
-  /// twice the cost per trial with 1 pass). In [0, 100].
+  /// subset) [0]. Local subsets are too concentrated (the 32 nearest samples are the core of their
+  /// component) and a pass roughly doubles their radius; the finalists' refinement below makes this
+  /// unnecessary (docs/mixture-fit.md: no failure either way), and a pass doubles a trial's cost.
+  /// In [0, 100].
   int candidate_refinement_passes = 0;
   /// The best `finalists` candidates (by that score) are refined on the scoring subset to their
   /// fixed point and scored again; the best of them is the round's component [1, Glover's best
   /// raw candidate]. Why: after one pass a candidate stretched across two clusters (a seed between
   /// them) can still outscore the compact ones, which have not reached their full size; at the
-  /// fixed point the compact component scores higher (measured: with 1 finalist, even after one
-  /// refinement pass of every candidate, 1 of 399 fits of the benchmark's 4-fold set and 1 of 40
-  /// runs of the K = -120 set merged two components; with 4, none). 4 finalists cost ~4 x 25 us.
-  /// In [1, 65535].
+  /// fixed point the compact component scores higher (docs/mixture-fit.md: merges with 1 finalist,
+  /// none with 4). In [1, 65535].
   int finalists = 4;
   /// Refinement passes of a finalist [0: Glover refits once, on all inliers of the raw candidate]:
   /// refit on its inliers in the scoring subset until they stop changing (typically 2-4 passes);
@@ -229,8 +222,8 @@ struct SampleConsensusOptions {
   /// Bingham; large inputs are governed by min_weight. Why effective and distinct: after resampling
   /// a lone particle near a flipped measurement can hold 1-10% of the posterior as ~1000 copies;
   /// counted as samples they pass every other test and become a component with K at the clamp
-  /// (-1e5) whose peak density wins the MAP estimate (measured: 18 of 126 SMC runs on the filter
-  /// sequences with p_G, kappa -60/-27, max. MAP error 70-170 deg). A component that fails this
+  /// (-1e5) whose peak density wins the MAP estimate (docs/mixture-fit.md has the SMC runs this
+  /// broke). A component that fails this
   /// test gives its inliers to the uniform component, and the search goes on (but see the file
   /// comment for a fit where nothing is supported). >= 1.
   std::size_t min_inliers = 4;
@@ -244,18 +237,18 @@ struct SampleConsensusOptions {
   /// measure) where log B > tau, a Monte Carlo estimate on uniform_reference_points fixed uniform
   /// quaternions. Why: on uniform leftovers a fitted Bingham collects about rho of them (contrast
   /// ~1) however many that is, so without the test outliers become spurious broad components until
-  /// max_components (measured with min_contrast = 1: wrong in all 40 runs of each set with
-  /// outliers); a real component has e / rho >> 2 (K = -100 holding 10% of the remaining samples:
+  /// max_components (docs/mixture-fit.md: min_contrast = 1 fails on every set with outliers); a
+  /// real component has e / rho >> 2 (K = -100 holding 10% of the remaining samples:
   /// 0.1 / 0.013 = 8). Finite, >= 1.
   double min_contrast = 2.0;
   /// Most Bingham components [100]. 32 holds the paper's 28-component view model (a first SMC
-  /// posterior is that mixture) and bounds the cost (~0.2-0.5 ms a round). In [1, 1000].
+  /// posterior is that mixture) and bounds the cost (one round per component). In [1, 1000].
   int max_components = 32;
   /// Uniform quaternions for rho (drawn once per fitter, fixed stream): standard error
   /// sqrt(rho / 4096) = 0.002 at rho = 0.013. In [256, 2^24].
   std::size_t uniform_reference_points = 4096;
   /// The ML fit of the components. Candidates, which are only scored and classify samples, are
-  /// fitted with Newton's tolerance relaxed to max(fit.tolerance, 1e-6) (20-30% faster).
+  /// fitted with Newton's tolerance relaxed to max(fit.tolerance, 1e-6) (fewer Newton steps).
   FitOptions fit{};
 
   /// Empty if valid, otherwise what is wrong.
@@ -305,8 +298,7 @@ struct EmOptions {
   /// EmInitialization::kmeans_plus_plus only: independent seedings (each its own PCG stream of the
   /// seed), each followed by EM; the run with the highest final log-likelihood is kept (ties: the
   /// earlier). One k-means++ seeding lands EM in a local optimum (two centres in one cluster) for a
-  /// large share of seeds — 11 of 24 (data, seed) pairs on tests/test_mixture_fit.cpp's 3-component
-  /// set —, so restarts are what makes it dependable. In [1, 1000].
+  /// large share of seeds, so restarts are what makes it dependable. In [1, 1000].
   int restarts = 1;
   /// Subsample size for k-means++ (stratified, probability proportional to weight): seeding costs
   /// components passes over it. 4096 puts ~40 samples in a 1% component. >= 64.
@@ -320,10 +312,10 @@ struct EmOptions {
   double initial_uniform_weight = 0.01;
   /// E-steps at most. >= 1.
   int max_iterations = 100;
-  /// Stop when the mean log-likelihood per unit weight changes by less than this (nats). Measured on
-  /// the benchmark's 4-fold set (100k samples, from the consensus, whose concentrations are within
-  /// 0.7% of EM's fixed point): 3 E-steps, concentrations 3e-5 and weights 2e-6 from the fixed point
-  /// (6 E-steps to 1e-13), far below their sampling error (sqrt(2 / n_c) ~ 1%). > 0.
+  /// Stop when the mean log-likelihood per unit weight changes by less than this (nats): started
+  /// from the consensus, EM then stops within a few E-steps, with concentrations and weights far
+  /// closer to its fixed point than their sampling error (sqrt(2 / n_c), ~1% for 20k samples in a
+  /// component). > 0.
   double tolerance = 1e-6;
   /// Components (Bingham or uniform) whose weight falls below this are dropped and the rest
   /// renormalized: 1e-3 is 100 of 100k samples, still a well-determined fit. In [0, 1).
@@ -379,11 +371,11 @@ struct MixtureFitOptions {
   bool IsValid() const { return validate().empty(); }
 };
 
-/// The fitter `options.method` names, with its options (validated: std::invalid_argument).
 /// The most components (the uniform one included) a fitter with these options can return, for
 /// reserving the output mixture's storage.
 std::size_t max_fitted_components(const MixtureFitOptions& options);
 
+/// The fitter `options.method` names, with its options (validated: std::invalid_argument).
 std::unique_ptr<MixtureFitter> make_mixture_fitter(const MixtureFitOptions& options = {});
 
 }  // namespace bmm

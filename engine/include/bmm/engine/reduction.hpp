@@ -38,14 +38,13 @@
 //     Var_t(x^T E x) <= tr(N^T N S(t)) (N = E - c I + J, J antisymmetric, chosen with N u = 0 for
 //     a unit u near the mode: Cauchy-Schwarz), the Green's function of [0, 1] gives
 //         cost >= W pi (1 - pi) |D|_F^4 / (2 tr(N^T N S(tbar))),   tbar = (1 + pi) / 3.
-//     Computed for every pair, one component against 8 partners at once in SIMD (AVX-512: ~5 ns a
-//     pair; ~40 ns as scalar 4 x 4 matrix code). Tight when the pair differs in its modes, loose
-//     (by ~1/|k|) when it differs only in shape.
+//     Computed for every pair, one component against a SIMD register of partners at once (8 with
+//     AVX-512). Tight when the pair differs in its modes, loose (by ~1/|k|) when it differs only
+//     in shape.
 //   - Jensen-Shannon: G(S_ij) >= H((w_i B_i + w_j B_j) / W) (that mixture has scatter S_ij), so the
 //     cost >= W JS_pi(B_i, B_j) >= W [h(pi) - 2 ln 2 sqrt(pi (1 - pi)) BC], h the binary entropy and
 //     BC = Int sqrt(B_i B_j) = F((A_i + A_j) / 2) / sqrt(F_i F_j) (binary entropy <= 2 ln 2
-//     sqrt(p (1 - p))). One eigenvalue problem and one log F, ~0.1 us: only for pairs that reach
-//     the front.
+//     sqrt(p (1 - p))). One eigenvalue problem and one log F: only for pairs that reach the front.
 //   - after a merge of X and Y (cost c_XY) into N, for every other Z:
 //         cost(N, Z) >= max(cost(X, Z), cost(Y, Z)) - c_XY,
 //     because the three-way cost Phi(XYZ) - Phi(X) - Phi(Y) - Phi(Z) (Phi = W G(S)) equals
@@ -57,14 +56,13 @@
 //   fit ended at min_kappa is not used in the merge bound. tests/test_reduction_lazy.cpp checks the
 //   bounds against exact costs and numeric integrals, and the result against a plain O(n^3) greedy,
 //   bit for bit. Refinements are done in batches (the first up to 16 rows' least pairs before the
-//   first exact cost), level by level: the 4 x 4 eigenvalue problems of a level (Jacobi) 8 at a
-//   time in SIMD lanes (each lane's result depends on its own matrix only: the same bits as alone,
-//   which is what merge_cost computes), the concentration fits serially (a fit is ~0.6 us; a level
-//   has ~3 on average, at most 16: waking a second thread for them measured slower); which pairs
-//   are refined depends on the keys alone, so the result and the counts do not depend on the
-//   thread count. Measured on the M+R step (28-component view measurement x
-//   10-component prior, 280 -> 10): 1.8k exact costs and ~9k Jensen-Shannon bounds instead of 78k
-//   exact costs (bench/README.md, Engine stages, has the times).
+//   first exact cost), level by level: the 4 x 4 eigenvalue problems of a level by the Jacobi
+//   kernel of bmm/kernels/symmetric_eigen.hpp, a SIMD register of matrices at a time (each lane's
+//   result depends on its own matrix only: the same bits as alone, which is what merge_cost
+//   computes), the concentration fits serially (a level has a few, at most 16: too little work to
+//   hand to another thread); which pairs are refined depends on the keys alone, so the result and
+//   the counts do not depend on the thread count. bench/README.md (Engine stages) has the numbers
+//   of exact costs and bounds this evaluates instead of every pair's cost, and the times.
 //   The merge costs telescope: their sum is sum_c W_c H(B_c) - sum_l w_l H(B_l) over the final
 //   components c and the input components l, which equals sum_l w_l KL(B_l || B_c(l)) when every B_c
 //   is the moment match of the inputs merged into it, and then bounds KL(input || output) by joint
@@ -185,7 +183,8 @@ namespace detail {
 /// file), before its rounding margin; exposed for the tests.
 double runnalls_curvature_bound(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j);
 double runnalls_jensen_shannon_bound(double w_i, const Bingham& b_i, double w_j, const Bingham& b_j);
-/// Ascending eigenvalues of a symmetric 4 x 4 matrix (cyclic Jacobi), as the pair costs use them.
+/// Ascending eigenvalues of a symmetric 4 x 4 matrix (the cyclic Jacobi kernel of
+/// bmm/kernels/symmetric_eigen.hpp), as the pair costs use them.
 Eigen::Vector4d symmetric_eigenvalues_4x4(const Eigen::Matrix4d& M);
 }  // namespace detail
 
@@ -196,21 +195,16 @@ struct RunnallsOptions {
   /// of the removal <= -log(1 - delta), reported in removed_weight), while the full greedy would
   /// spend most of its work ordering their merges: each costs ~w_l KL, far below the merges that
   /// shape the result, yet they are most of the pairs in a product of mixtures (eq. 13 weights span
-  /// ten to hundreds of decades). Measured on 40 steps of the M+R filter with the 28-view model
-  /// (bench/README.md, "Engine stages"): 0-95 of the 280 products removed per step, removed weight
-  /// <= 3.4e-9, the sum of merge costs unchanged to 6 digits, KL(result with 1e-15 || result with
-  /// 1e-9) <= 7e-9 (Monte Carlo, 2 standard errors), and the reduction of a step 3.8x faster
-  /// (bench_filters: 10.0 -> 2.6 ms; 1.2k exact costs per step instead of 4.7k). Below ~1e-16 a
-  /// pair cost is rounding noise (log F is computed to ~1e-16 of the heavier partner's weight), so
-  /// 1e-15 removes only what the full greedy would order by noise. 0 = the full greedy over every
-  /// component of positive weight. In [0, 1).
+  /// ten to hundreds of decades). The default 1e-9 bounds that change of the input by n x 1e-9 of
+  /// the heaviest weight; bench/README.md (Engine stages) compares it with smaller values and with
+  /// the full greedy. 0 = the full greedy over every component of positive weight. In [0, 1).
   double negligible_weight = 1e-9;
   /// The moment-match fit. min_kappa defaults to the normalizer's limit (-1e12) rather than
   /// FitOptions' -1e5, so that merging peaked components (|k| > 1e5, allowed by Bingham) does not
   /// flatten them.
   FitOptions fit{.min_kappa = kMinConcentration};
-  /// Curvature bounds per TBB task after a merge (SIMD, a few ns each): a merged component with at
-  /// most this many partners gets its new row of bounds on the calling thread. >= 1.
+  /// Curvature bounds per TBB task after a merge (each is a few SIMD operations): a merged component
+  /// with at most this many partners gets its new row of bounds on the calling thread. >= 1.
   std::size_t grain_size = 2048;
 
   /// Empty if valid, otherwise what is wrong.
