@@ -420,7 +420,7 @@ TEST_CASE("SMC recovers after a wrong collapse") {
   // follow (noise and model as above: kappa -1200, the default p_G, kappa -60, alpha (.95, .05)).
   // The prior particles sit at q_wrong, where every new likelihood is flat (its uniform share), so
   // the filter can move only through the particles its fitted posterior keeps elsewhere: the
-  // consensus fit's uniform component (engine/src/mixture_fit.cpp). Once a few of them land near
+  // consensus fit's uniform component (engine/src/sample_consensus.cpp). Once a few of them land near
   // q_true their weights dominate (the ESS falls to 7-457, median 22, in that step) and the
   // posterior jumps over. Measured (20k particles, 150 runs: seeds 900-949 x 90, 135, 180 deg): the
   // uniform share is 0-4.5e-4 after the wrong views, the leftovers of a supported component (the
@@ -470,7 +470,7 @@ TEST_CASE("SMC leaves a wrong collapse onto a narrow measurement") {
   // One p_G measurement of a wrong rotation q_wrong with a very narrow model (kappa -3000, ~1.5 deg)
   // on the uniform prior leaves the weight of the 20k particles on a handful of them (ESS 1-2): the
   // consensus fit supports no component and its heaviest unsupported candidate stands in
-  // (engine/src/mixture_fit.cpp); it must keep >= min_weight of the posterior uniform, so that the
+  // (engine/src/sample_consensus.cpp); it must keep >= min_weight of the posterior uniform, so that the
   // next prior keeps particles everywhere. Then consistent true views (default p_G, kappa -60) of
   // q_true, 90-180 deg away, must move the MAP there.
   // Measured (120 runs, rng seeds 1900 + i, filter seeds 50 + i, angle 90 + 30 (i mod 4) deg; a
