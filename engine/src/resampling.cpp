@@ -2,14 +2,11 @@
 
 #include "bmm/kernels/random.hpp"
 #include "format_number.hpp"
+#include "simd_counts.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <xsimd/xsimd.hpp>
-
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
 
 #include <algorithm>
 #include <cmath>
@@ -104,28 +101,6 @@ inline double first_lane(Batch v) {
   return t[0];
 }
 
-/// o[j] = max(o[0..j]) in place (a running maximum), 16 lanes at a time where AVX-512 is there.
-inline void running_max(std::uint32_t* o, std::size_t n) {
-  std::size_t j = 0;
-  std::uint32_t running = 0;
-#if defined(__AVX512F__)
-  const __m512i zero = _mm512_setzero_si512(), last = _mm512_set1_epi32(15);
-  __m512i carry = zero;
-  for (; j + 16 <= n; j += 16) {
-    __m512i v = _mm512_loadu_si512(o + j);
-    v = _mm512_max_epu32(v, _mm512_alignr_epi32(v, zero, 15));
-    v = _mm512_max_epu32(v, _mm512_alignr_epi32(v, zero, 14));
-    v = _mm512_max_epu32(v, _mm512_alignr_epi32(v, zero, 12));
-    v = _mm512_max_epu32(v, _mm512_alignr_epi32(v, zero, 8));
-    v = _mm512_max_epu32(v, carry);
-    _mm512_storeu_si512(o + j, v);
-    carry = _mm512_permutexvar_epi32(last, v);
-  }
-  if (j > 0) running = o[j - 1];
-#endif
-  for (; j < n; ++j) o[j] = running = std::max(running, o[j]);
-}
-
 /// First i in [lo, hi] with pred(i), given that pred is monotone (false..., true...) and pred(hi).
 template <class Pred>
 std::size_t first_true(std::size_t lo, std::size_t hi, Pred&& pred) {
@@ -163,7 +138,7 @@ void ancestors_from_counts(const Count& N, std::size_t last, std::span<std::uint
       }
     }
     for (; i < a1; ++i) o[std::min(N(i), top)] = static_cast<std::uint32_t>(i + 1);
-    running_max(o + j0, j1 - j0);
+    simd::running_max_u32(o + j0, j1 - j0);
   });
 }
 
@@ -222,12 +197,7 @@ struct SystematicCount {
     const Batch index = Batch(static_cast<double>(i)) + Batch::load_aligned(iota);
     const Batch v = xsimd::min(xsimd::select(index >= Batch(static_cast<double>(last)), Batch(md), c),
                                Batch(static_cast<double>(top)));
-#if defined(__AVX512F__)
-    if constexpr (kLanes == 8) {
-      _mm256_store_si256(reinterpret_cast<__m256i*>(n), _mm512_cvttpd_epu32(v));
-      return;
-    }
-#endif
+    if (simd::store_truncated_u32x8(v, n)) return;
     alignas(64) double t[kLanes];
     v.store_aligned(t);
     for (std::size_t k = 0; k < kLanes; ++k) n[k] = static_cast<std::uint32_t>(t[k]);
@@ -603,21 +573,9 @@ void counts_from_cumulative(const Count& N, std::size_t n, std::size_t m, std::s
     std::size_t i = i0, k = 0;
     if constexpr (requires(std::uint32_t* v) { N.chunk(i, m, v); }) {
       alignas(64) std::uint32_t v[kLanes];
-#if defined(__AVX512F__) && defined(__AVX512VL__)
-      if constexpr (kLanes == 8) {
-        // The differences in one register: N shifted up one lane with the previous N in lane 0.
-        __m256i before = _mm256_set1_epi32(static_cast<int>(previous));
-        for (; i + kLanes <= i1; i += kLanes) {
-          N.chunk(i, m, v);
-          const __m256i now = _mm256_load_si256(reinterpret_cast<const __m256i*>(v));
-          const __m256i shifted = _mm256_alignr_epi32(now, before, 7);
-          _mm256_storeu_si256(reinterpret_cast<__m256i*>(c + i), _mm256_sub_epi32(now, shifted));
-          k += static_cast<std::size_t>(__builtin_popcount(_mm256_cmpneq_epu32_mask(now, shifted)));
-          before = now;
-        }
-        previous = static_cast<std::uint32_t>(_mm256_extract_epi32(before, 7));
-      }
-#endif
+      if constexpr (kLanes == 8)
+        k += simd::adjacent_differences_u32x8([&](std::size_t at, std::uint32_t* out) { N.chunk(at, m, out); }, i, i1, c,
+                                              previous, v);
       for (; i + kLanes <= i1; i += kLanes) {
         N.chunk(i, m, v);
         for (std::size_t l = 0; l < kLanes; ++l) {
