@@ -97,7 +97,7 @@ TEST_CASE("fuzz finding 3: the sweep config reader rejects an out-of-range liter
   // double range escaped and terminated `bmm sweep --config`. The fuzzer's input is kept in the corpus
   // (tests/fuzz/corpus/sweep_config/regression_number_overflow.json); this is its essence.
   const auto sweep_error = [](const std::string& text,
-                               std::source_location where = std::source_location::current()) {
+                               bmm::test::CallSite where = {__builtin_FILE(), __builtin_LINE()}) {
     return bmm::test::invalid_argument_of([&] { (void)bmm::read_sweep_config(text, "grid.json", bmm::table1_grid()); },
                                           where);
   };

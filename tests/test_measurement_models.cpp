@@ -388,7 +388,7 @@ TEST_CASE("probabilities within the tolerance are renormalized") {
 }
 
 TEST_CASE("bad options and measurements throw std::invalid_argument naming the problem") {
-  const auto message = [](auto&& f, std::source_location where = std::source_location::current()) {
+  const auto message = [](auto&& f, bmm::test::CallSite where = {__builtin_FILE(), __builtin_LINE()}) {
     return test::invalid_argument_of(f, where);
   };
   const auto contains = [](const std::string& text, const char* word) {

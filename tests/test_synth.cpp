@@ -588,7 +588,7 @@ BinghamMixture random_mixture(std::mt19937_64& rng, std::size_t n) {
 }
 
 // The io::Error of parsing `text` as mixture JSON; a failed check at the caller's line if there is none.
-std::string io_error_of(const std::string& text, std::source_location where = std::source_location::current()) {
+std::string io_error_of(const std::string& text, bmm::test::CallSite where = {__builtin_FILE(), __builtin_LINE()}) {
   INFO("parsing: " << text);
   return bmm::test::error_of<io::Error>([&] { io::parse_mixture_json(text, "M.json"); }, where);
 }

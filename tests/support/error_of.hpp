@@ -9,7 +9,6 @@
 #include <cstdlib>
 #include <exception>
 #include <initializer_list>
-#include <source_location>
 #include <stdexcept>
 #include <string>
 #include <typeinfo>
@@ -27,6 +26,14 @@ std::string type_name() {
   return text;
 }
 
+/// Where a check helper was called from, for its failure messages: a default argument
+/// `CallSite where = {__builtin_FILE(), __builtin_LINE()}` is the caller's file and line (GCC and
+/// clang; std::source_location needs clang 15 with libstdc++ 12).
+struct CallSite {
+  const char* file;
+  int line;
+};
+
 /// What error_of returns when `f` throws nothing.
 inline constexpr const char* kNothingThrown = "<error_of: nothing was thrown>";
 
@@ -34,24 +41,24 @@ inline constexpr const char* kNothingThrown = "<error_of: nothing was thrown>";
 /// throws nothing, a failed check (at the caller's file and line) and kNothingThrown; if it throws
 /// another std::exception, a failed check naming its type and message, and that message.
 template <class Expected = std::exception, class F>
-std::string error_of(F&& f, std::source_location where = std::source_location::current()) {
+std::string error_of(F&& f, CallSite where = {__builtin_FILE(), __builtin_LINE()}) {
   try {
     f();
   } catch (const Expected& e) {
     return e.what();
   } catch (const std::exception& e) {
-    ADD_FAIL_CHECK_AT(where.file_name(), static_cast<int>(where.line()),
+    ADD_FAIL_CHECK_AT(where.file, where.line,
                       "expected a " << type_name<Expected>() << ", got another std::exception: " << std::string(e.what()));
     return e.what();
   }
-  ADD_FAIL_CHECK_AT(where.file_name(), static_cast<int>(where.line()),
+  ADD_FAIL_CHECK_AT(where.file, where.line,
                     "expected a " << type_name<Expected>() << ", nothing was thrown");
   return kNothingThrown;
 }
 
 /// error_of<std::invalid_argument>: the library's validation errors (bmm::io::Error derives from it).
 template <class F>
-std::string invalid_argument_of(F&& f, std::source_location where = std::source_location::current()) {
+std::string invalid_argument_of(F&& f, CallSite where = {__builtin_FILE(), __builtin_LINE()}) {
   return error_of<std::invalid_argument>(std::forward<F>(f), where);
 }
 
