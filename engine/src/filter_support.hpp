@@ -1,6 +1,9 @@
 #pragma once
-// What both filters share: wall-clock timing, the per-(step, stage) seeds and the arena choice.
+// What both filters share: wall-clock timing, the per-(step, stage) seeds, the arena choice and the
+// bookkeeping of a reset.
+#include "bmm/engine/orientation_filter.hpp"
 #include "bmm/kernels/random.hpp"
+#include "bmm/models/mixture.hpp"
 
 #include <oneapi/tbb/task_arena.h>
 
@@ -29,5 +32,20 @@ oneapi::tbb::task_arena* choose_arena(oneapi::tbb::task_arena* host, int threads
 
 /// Empty if `threads` is valid, else why not.
 std::string check_threads(int threads);
+
+/// `mixture` becomes the uniform prior, assigned in place (a new mixture would allocate).
+inline void assign_uniform_prior(BinghamMixture& mixture) {
+  mixture.clear_for_assignment();
+  mixture.append(1.0, Bingham::uniform());
+  mixture.finish_assignment();
+}
+
+/// The summary of a filter that has taken no step yet: only the thread counts carry over.
+inline StepSummary summary_before_first_step(const StepSummary& current) {
+  StepSummary s;
+  s.threads_requested = current.threads_requested;
+  s.threads_used = current.threads_used;
+  return s;
+}
 
 }  // namespace bmm::filter_detail

@@ -39,15 +39,9 @@ MultiplyReduceFilter::MultiplyReduceFilter(const MultiplyReduceOptions& options,
 MultiplyReduceFilter::~MultiplyReduceFilter() = default;
 
 void MultiplyReduceFilter::reset() {
-  // The uniform prior assigned in place (a new mixture would allocate).
-  posterior_.clear_for_assignment();
-  posterior_.append(1.0, Bingham::uniform());
-  posterior_.finish_assignment();
+  filter_detail::assign_uniform_prior(posterior_);
   steps_ = 0;
-  StepSummary s;
-  s.threads_requested = summary_.threads_requested;
-  s.threads_used = summary_.threads_used;
-  summary_ = s;
+  summary_ = filter_detail::summary_before_first_step(summary_);
 }
 
 void MultiplyReduceFilter::reset(const BinghamMixture& prior) {
@@ -55,10 +49,7 @@ void MultiplyReduceFilter::reset(const BinghamMixture& prior) {
   next_posterior_ = prior;  // within the reserved storage for at most n_max components
   std::swap(posterior_, next_posterior_);
   steps_ = 0;
-  StepSummary s;
-  s.threads_requested = summary_.threads_requested;
-  s.threads_used = summary_.threads_used;
-  summary_ = s;
+  summary_ = filter_detail::summary_before_first_step(summary_);
 }
 
 const StepSummary& MultiplyReduceFilter::step(const BinghamMixture& measurement) {

@@ -52,10 +52,7 @@ SmcFilter::SmcFilter(const SmcOptions& options, SmcStages stages) : options_(opt
 SmcFilter::~SmcFilter() = default;
 
 void SmcFilter::reset() {
-  // The uniform prior assigned in place (a new mixture would allocate).
-  next_posterior_.clear_for_assignment();
-  next_posterior_.append(1.0, Bingham::uniform());
-  next_posterior_.finish_assignment();
+  filter_detail::assign_uniform_prior(next_posterior_);
   draw_prior();
 }
 
@@ -75,10 +72,7 @@ void SmcFilter::draw_prior() {
   std::swap(posterior_, next_posterior_);
   std::swap(particles_, next_particles_);
   steps_ = 0;
-  StepSummary s;
-  s.threads_requested = summary_.threads_requested;
-  s.threads_used = summary_.threads_used;
-  summary_ = s;
+  summary_ = filter_detail::summary_before_first_step(summary_);
 }
 
 const StepSummary& SmcFilter::step(const BinghamMixture& measurement) {
