@@ -194,8 +194,8 @@ TEST_CASE("mixture samples: moments match the mixture scatter sum_i alpha_i S_i"
     CHECK(summary.components_sampled == 3);
     CHECK(counts == component_counts(m, n, 77));
     // Empirical scatter and the standard error of each entry (i.i.d. estimate from the samples).
-    // MH samples are autocorrelated (integrated autocorrelation time <= ~2.6, bench/README.md):
-    // the error bar is widened by 2 for them. Critical value 5 sigma per entry (10 entries:
+    // MH samples are autocorrelated: the error bar is widened by 2 for them, which covers an
+    // integrated autocorrelation time up to 4 (a variance inflated 4x). Critical value 5 sigma per entry (10 entries:
     // family-wise false alarm < 1e-5); plus the allocation's deviation from n alpha_i
     // (<= 1 sample per component, i.e. N / n in each entry).
     for (int i = 0; i < 4; ++i)

@@ -61,7 +61,7 @@
 //   result depends on its own matrix only: the same bits as alone, which is what merge_cost
 //   computes), the concentration fits serially (a level has a few, at most 16: too little work to
 //   hand to another thread); which pairs are refined depends on the keys alone, so the result and
-//   the counts do not depend on the thread count. bench/README.md (Engine stages) has the numbers
+//   the counts do not depend on the thread count. bench/README.md (bench_engine_stages) has the numbers
 //   of exact costs and bounds this evaluates instead of every pair's cost, and the times.
 //   The merge costs telescope: their sum is sum_c W_c H(B_c) - sum_l w_l H(B_l) over the final
 //   components c and the input components l, which equals sum_l w_l KL(B_l || B_c(l)) when every B_c
@@ -201,8 +201,8 @@ struct RunnallsOptions {
   /// spend most of its work ordering their merges: each costs ~w_l KL, far below the merges that
   /// shape the result, yet they are most of the pairs in a product of mixtures (eq. 13 weights span
   /// ten to hundreds of decades). The default 1e-9 bounds that change of the input by n x 1e-9 of
-  /// the heaviest weight; bench/README.md (Engine stages) compares it with smaller values and with
-  /// the full greedy. 0 = the full greedy over every component of positive weight. In [0, 1).
+  /// the heaviest weight; bench/README.md (bench_engine_stages) compares it with the full greedy
+  /// (0). 0 = the full greedy over every component of positive weight. In [0, 1).
   double negligible_weight = 1e-9;
   /// The moment-match fit. min_kappa defaults to the normalizer's limit (-1e12) rather than
   /// FitOptions' -1e5, so that merging peaked components (|k| > 1e5, allowed by Bingham) does not

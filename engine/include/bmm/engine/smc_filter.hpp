@@ -42,7 +42,7 @@ struct SmcOptions {
   /// Arithmetic of the weighting stage (the particles are double either way): float32 runs the
   /// measurement log-density in float; log-weights then carry an absolute error of
   /// ~1e-7 (sum |A| + |log F|) (a few 1e-4 nats at kappa ~ -900), far below the Monte-Carlo noise of
-  /// the weights. Its MAP-error cost is measured in bench/README.md ("float vs double weighting").
+  /// the weights. Its MAP-error cost is measured in bench/README.md ("bench_filters", float32 weighting).
   Precision weighting_precision = Precision::float32;
   /// The built-in resampling stage (used unless SmcStages::resampler is given).
   ResamplingOptions resampling{};
