@@ -302,15 +302,28 @@ void Resampler::reserve(std::size_t particles, std::size_t offspring) {
 Resampler::Normalized Resampler::normalize(std::span<const double> log_weights, bool keep_weights,
                                            ResamplingSummary& summary, bool materialize) {
   const std::size_t n = log_weights.size();
-  const std::size_t block = options_.block_size;
   cumulative_.resize(n);
   if (keep_weights) weights_.resize(n);
-  blocks_.resize(block_count(n, block));
+  blocks_.resize(block_count(n, options_.block_size));
+  block_exponentials(log_weights, keep_weights);
+  const double top = combine_blocks(log_weights, summary);
+  if (!materialize) return unmaterialized_total(n, top, summary);
+  materialize_cumulative(n);
+  // W is read back rather than taken from the blocks' running sum, so that it is the last C exactly.
+  const double* C = cumulative_.data();
+  const double total = C[n - 1];
+  summary.log_total_weight = top + std::log(total);
+  return {total, static_cast<std::size_t>(std::lower_bound(C, C + n, total) - C)};
+}
+
+// Per block: its max and its NaN/+inf and -inf counts, then C = the prefix sums of exp(l - block max)
+// (also copied to the weights if kept), the block's total and sum of squares.
+void Resampler::block_exponentials(std::span<const double> log_weights, bool keep_weights) {
+  const std::size_t n = log_weights.size();
   const double* l = log_weights.data();
   double* C = cumulative_.data();
   double* w = keep_weights ? weights_.data() : nullptr;
-
-  for_each_block(n, block, [&](std::size_t b, std::size_t i0, std::size_t i1) {
+  for_each_block(n, options_.block_size, [&](std::size_t b, std::size_t i0, std::size_t i1) {
     BlockStats& s = blocks_[b];
     Batch vmax(-kInf), vbad(0.0), vzero(0.0);
     std::size_t i = i0;
@@ -358,7 +371,13 @@ Resampler::Normalized Resampler::normalize(std::span<const double> log_weights, 
     s.total = prefix_sums(C + i0, i1 - i0);
     s.squares = xsimd::hadd(squares);
   });
+}
 
+// The global max (the error for a NaN or +inf, or for no finite log-weight), each block's scale
+// exp(block max - max) and offset, and the effective sample size. Returns the global max.
+double Resampler::combine_blocks(std::span<const double> log_weights, ResamplingSummary& summary) {
+  const std::size_t n = log_weights.size();
+  const double* l = log_weights.data();
   double top = -kInf;
   bool bad = false;
   for (const BlockStats& s : blocks_) {
@@ -384,26 +403,37 @@ Resampler::Normalized Resampler::normalize(std::span<const double> log_weights, 
     squares += (s.scale * s.scale) * s.squares;
   }
   summary.effective_sample_size = running * running / squares;
-  if (!materialize) {
-    // What the two passes below would leave at each block's end, block by block: the last C of a
-    // block is boundary-fixed exactly when its whole block is (C is nondecreasing within it).
-    double previous = -kInf;
-    for (std::size_t b = 0; b < blocks_.size(); ++b) {
-      BlockStats& s = blocks_[b];
-      const std::size_t i1 = std::min(n, (b + 1) * block);
-      const double c = first_lane(affine(Batch(s.scale), Batch(C[i1 - 1]), Batch(s.offset)));
-      s.previous = previous;
-      s.last_c = b > 0 && (c < previous || c == s.offset) ? previous : c;
-      previous = s.last_c;
-    }
-    const double total = previous;
-    summary.log_total_weight = top + std::log(total);
-    std::size_t b = 0;
-    while (blocks_[b].last_c < total) ++b;
-    const UnmaterializedC<BlockStats> Cb{C, blocks_.data(), block};
-    const std::size_t i0 = b * block, i1 = std::min(n, i0 + block);
-    return {total, first_true(i0, i1 - 1, [&](std::size_t i) { return Cb(i) >= total; })};
+  return top;
+}
+
+// C left block-local: what materialize_cumulative would leave at each block's end, block by block
+// (the last C of a block is boundary-fixed exactly when its whole block is: C is nondecreasing
+// within it), and from it W and the last particle that can be chosen.
+Resampler::Normalized Resampler::unmaterialized_total(std::size_t n, double top, ResamplingSummary& summary) {
+  const std::size_t block = options_.block_size;
+  const double* C = cumulative_.data();
+  double previous = -kInf;
+  for (std::size_t b = 0; b < blocks_.size(); ++b) {
+    BlockStats& s = blocks_[b];
+    const std::size_t i1 = std::min(n, (b + 1) * block);
+    const double c = first_lane(affine(Batch(s.scale), Batch(C[i1 - 1]), Batch(s.offset)));
+    s.previous = previous;
+    s.last_c = b > 0 && (c < previous || c == s.offset) ? previous : c;
+    previous = s.last_c;
   }
+  const double total = previous;
+  summary.log_total_weight = top + std::log(total);
+  std::size_t b = 0;
+  while (blocks_[b].last_c < total) ++b;
+  const UnmaterializedC<BlockStats> Cb{C, blocks_.data(), block};
+  const std::size_t i0 = b * block, i1 = std::min(n, i0 + block);
+  return {total, first_true(i0, i1 - 1, [&](std::size_t i) { return Cb(i) >= total; })};
+}
+
+// C_i = scale (block-local prefix sum) + offset, then the block boundaries made nondecreasing.
+void Resampler::materialize_cumulative(std::size_t n) {
+  const std::size_t block = options_.block_size;
+  double* C = cumulative_.data();
   for_each_block(n, block, [&](std::size_t b, std::size_t i0, std::size_t i1) {
     const BlockStats& s = blocks_[b];
     if (s.scale == 1.0 && s.offset == 0.0) return;  // the first block holding the max: C is final
@@ -422,11 +452,6 @@ Resampler::Normalized Resampler::normalize(std::span<const double> log_weights, 
     const double previous = C[i0 - 1], offset = blocks_[b].offset;
     for (std::size_t i = i0; i < i1 && (C[i] < previous || C[i] == offset); ++i) C[i] = previous;
   }
-
-  // W is read back rather than taken from `running`, so that it is the last C exactly.
-  const double total = C[n - 1];
-  summary.log_total_weight = top + std::log(total);
-  return {total, static_cast<std::size_t>(std::lower_bound(C, C + n, total) - C)};
 }
 
 namespace {
@@ -462,6 +487,8 @@ void sorted_uniforms(std::uint64_t seed, std::uint64_t stream, std::size_t n, do
 
 }  // namespace
 
+// Longer than a screen for a reason: the residual case stays inline (as a member function of its own
+// its per-element loop compiles to slower code).
 ResamplingSummary Resampler::resample(std::span<const double> log_weights, std::uint64_t seed, std::uint64_t stream,
                                       std::span<std::uint32_t> ancestors) {
   const std::size_t n = log_weights.size(), m = ancestors.size();

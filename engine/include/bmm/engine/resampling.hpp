@@ -135,6 +135,11 @@ class Resampler {
   /// them per element in the block stats (the systematic counts: one pass over C fewer).
   Normalized normalize(std::span<const double> log_weights, bool keep_weights, ResamplingSummary& summary,
                        bool materialize = true);
+  // normalize()'s passes, in order.
+  void block_exponentials(std::span<const double> log_weights, bool keep_weights);
+  double combine_blocks(std::span<const double> log_weights, ResamplingSummary& summary);
+  Normalized unmaterialized_total(std::size_t n, double top, ResamplingSummary& summary);
+  void materialize_cumulative(std::size_t n);
 
   ResamplingOptions options_;
   std::vector<double> cumulative_;  // C_i (M)
