@@ -1,8 +1,8 @@
 #include "bmm/models/measurement_models.hpp"
 
 #include "bmm/kernels/normalizer.hpp"
+#include "checks.hpp"
 
-#include <charconv>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -12,34 +12,14 @@
 namespace bmm {
 namespace {
 
-// Numbers in messages in their shortest round-trip form: exact, and as the user typed them (0.1, not
-// 0.10000000000000001).
-std::string format_number(double v) {
-  char buffer[32];
-  return std::string(buffer, std::to_chars(buffer, buffer + sizeof buffer, v).ptr);
-}
+using models_detail::check_concentration;
+using models_detail::checked_unit;
+using models_detail::format_number;
+using models_detail::format_quaternion;
 
 // Two symmetry elements are one rotation when they are this close (degrees). Typed six-decimal
 // quaternions are ~1e-4 degrees off; distinct elements of any practical group are far apart.
 constexpr double kSameRotationDeg = 1e-3;
-
-std::string format_quaternion(const Quaternion& q) {
-  std::string out = "(";  // appended piecewise: "(" + std::string trips GCC 12's -Wrestrict false positive
-  out += format_number(q.w) + ", " + format_number(q.x) + ", " + format_number(q.y) + ", " + format_number(q.z);
-  out += ")";
-  return out;
-}
-
-// "" or what is wrong with a concentration that must be in [kMinConcentration, 0).
-std::string check_concentration(double kappa, std::string_view name) {
-  const std::string n(name);
-  if (!std::isfinite(kappa)) return n + " is " + format_number(kappa) + "; expected a finite number < 0";
-  if (!(kappa < 0)) return n + " = " + format_number(kappa) + " must be < 0 (0 would be the uniform distribution)";
-  if (kappa < kMinConcentration)
-    return n + " = " + format_number(kappa) + " is below the supported range (>= " +
-           format_number(kMinConcentration) + ")";
-  return {};
-}
 
 // "" or what is wrong with weights that must be finite, >= 0 and sum to 1.
 std::string check_weights(std::span<const double> alpha, std::string_view name) {
@@ -62,15 +42,6 @@ std::vector<double> normalized(std::span<const double> alpha) {
   std::vector<double> out(alpha.begin(), alpha.end());
   for (double& a : out) a /= sum;
   return out;
-}
-
-// The essential per-measurement check: a non-unit quaternion would give a non-orthonormal basis.
-Quaternion checked_unit(const Quaternion& q, std::string_view who, std::string_view what) {
-  if (!is_unit(q))
-    throw std::invalid_argument(std::string(who) + ": " + std::string(what) + " " + format_quaternion(q) +
-                                " has norm " + format_number(q.norm()) + "; expected a unit quaternion (within " +
-                                format_number(kUnitNormTolerance) + ")");
-  return q.normalized();
 }
 
 bool is_uniform(const Bingham& b) { return b.kappa().isZero(0.0); }

@@ -39,8 +39,9 @@ inline constexpr const char* kNothingThrown = "<error_of: nothing was thrown>";
 
 /// The what() of the `Expected` exception `f()` throws (e.g. error_of<bmm::io::Error>(...)). If it
 /// throws nothing, a failed check (at the caller's file and line) and kNothingThrown; if it throws
-/// another std::exception, a failed check naming its type and message, and that message.
-template <class Expected = std::exception, class F>
+/// another std::exception, a failed check naming its type and message, and that message. `Expected`
+/// must be narrower than std::exception (the second handler would be unreachable).
+template <class Expected, class F>
 std::string error_of(F&& f, CallSite where = {__builtin_FILE(), __builtin_LINE()}) {
   try {
     f();
