@@ -116,7 +116,7 @@ TEST_CASE("isotropic noise: composed_scatter = (1 - 4 b) S + b I, b the noise's 
   }
 }
 
-TEST_CASE("compose: the fit reproduces the composed moment; limits of uniform and of very sharp noise") {
+TEST_CASE("compose: the fit reproduces the composed moment, and the limits of uniform and of very sharp noise") {
   std::mt19937_64 rng(15);
   const Bingham y(Eigen::Vector3d(-900, -480, -27), random_basis(rng));
   const Bingham noise(Eigen::Vector3d(-300, -100, -40), random_basis(rng));

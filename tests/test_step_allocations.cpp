@@ -86,9 +86,32 @@ void check_reset(bmm::OrientationFilter& filter, const bmm::ViewClassificationMo
   CHECK(filter.steps() == 0);
 }
 
+/// A moving object's loop: a prediction before every step after the first (reset() first, so the
+/// first step is one of a used filter) allocates nothing either, the first prediction included.
+void check_prediction_loop(bmm::OrientationFilter& filter, const bmm::ViewClassificationModel& model,
+                           const std::vector<ViewMeasurement>& z) {
+  const bmm::Bingham noise = bmm::gaussian_noise(-500);
+  const bmm::Quaternion u = bmm::Quaternion(0.999, 0.01, 0.02, 0.03).normalized();
+  bmm::BinghamMixture likelihood;
+  model.measurement_mixture(z[0].camera, z[0].probabilities, likelihood);
+  filter.reset();
+  for (std::size_t t = 0; t < z.size(); ++t) {
+    CAPTURE(t);
+    long count = 0;
+    {
+      AllocationCounter counter;
+      if (t > 0) filter.predict(u, noise);
+      model.measurement_mixture(z[t].camera, z[t].probabilities, likelihood);
+      filter.step(likelihood);
+      count = counter.count();
+    }
+    CHECK(count == 0);
+  }
+}
+
 }  // namespace
 
-TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step) allocates nothing after its first step, nor after reset") {
+TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step, prediction) allocates nothing after its first step, nor after reset") {
   const std::vector<Eigen::Vector3d> directions = bmm::training_view_directions();  // the paper's 28
   bmm::ViewModelOptions vo;
   vo.directions = directions;
@@ -106,6 +129,7 @@ TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step) alloca
       check_loop(filter, model, z);
       CHECK(std::isfinite(filter.posterior().log_density(bmm::Quaternion(1, 0, 0, 0))));
       check_reset(filter, model, z);
+      check_prediction_loop(filter, model, z);
     }
     SUBCASE("M+R") {
       bmm::MultiplyReduceOptions o;
@@ -115,6 +139,7 @@ TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step) alloca
       check_loop(filter, model, z);
       CHECK(filter.posterior().size() <= 10);
       check_reset(filter, model, z);
+      check_prediction_loop(filter, model, z);
     }
   }
 }

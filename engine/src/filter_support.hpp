@@ -23,6 +23,13 @@ inline std::uint64_t derived_seed(std::uint64_t seed, std::size_t step, int stag
   return splitmix64(seed + 0x9E3779B97F4A7C15ull * (4 * static_cast<std::uint64_t>(step) + static_cast<std::uint64_t>(stage)));
 }
 
+/// The seed of the k-th prediction after `step` steps: splitmix64 of inputs salted apart from
+/// derived_seed's, so that a filter without predictions draws exactly what it always did.
+inline std::uint64_t prediction_seed(std::uint64_t seed, std::size_t step, std::size_t k) {
+  return splitmix64(splitmix64(seed ^ 0xD6E8FEB86659FD93ull) +
+                    0x9E3779B97F4A7C15ull * ((static_cast<std::uint64_t>(step) << 20) + static_cast<std::uint64_t>(k)));
+}
+
 /// The SMC stages' seed slots: step 0's prior, then per step.
 enum Stage { kPrior = 0, kResampling = 1, kFit = 2, kSampling = 3 };
 

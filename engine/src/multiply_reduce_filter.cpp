@@ -1,5 +1,6 @@
 #include "bmm/engine/multiply_reduce_filter.hpp"
 
+#include "bmm/models/motion.hpp"
 #include "filter_support.hpp"
 
 #include <algorithm>
@@ -50,6 +51,11 @@ void MultiplyReduceFilter::reset(const BinghamMixture& prior) {
   std::swap(posterior_, next_posterior_);
   steps_ = 0;
   summary_ = filter_detail::summary_before_first_step(summary_);
+}
+
+void MultiplyReduceFilter::predict(const Quaternion& u, const Bingham& noise) {
+  bmm::predict(posterior_, u, noise, next_posterior_);  // scratch; validates u
+  std::swap(posterior_, next_posterior_);
 }
 
 const StepSummary& MultiplyReduceFilter::step(const BinghamMixture& measurement) {

@@ -1,5 +1,8 @@
 #include "bmm/engine/smc_filter.hpp"
 
+#include "bmm/kernels/quaternion_batch.hpp"
+#include "bmm/models/motion.hpp"
+#include "bmm/models/sampling.hpp"
 #include "filter_support.hpp"
 
 #include <stdexcept>
@@ -72,7 +75,24 @@ void SmcFilter::draw_prior() {
   std::swap(posterior_, next_posterior_);
   std::swap(particles_, next_particles_);
   steps_ = 0;
+  predictions_ = 0;
   summary_ = filter_detail::summary_before_first_step(summary_);
+}
+
+// Writes the scratch halves only (next posterior, next particles), then swaps them in.
+void SmcFilter::predict(const Quaternion& u, const Bingham& noise) {
+  bmm::predict(posterior_, u, noise, next_posterior_);  // validates u (std::invalid_argument)
+  const Quaternion t = u.normalized();
+  arena_->execute([&] {
+    const MutableQuaternionSpan<double> next = next_particles_.mutable_view();
+    sample(noise, filter_detail::prediction_seed(options_.seed, steps_, predictions_), next);
+    multiply<double>(next_particles_.view(), t, next);                  // n o u
+    multiply<double>(next_particles_.view(), particles_.view(), next);  // (n o u) o x
+    normalize<double>(next_particles_.view(), next);
+  });
+  std::swap(posterior_, next_posterior_);
+  std::swap(particles_, next_particles_);
+  ++predictions_;
 }
 
 const StepSummary& SmcFilter::step(const BinghamMixture& measurement) {
@@ -113,6 +133,7 @@ const StepSummary& SmcFilter::step(const BinghamMixture& measurement) {
   std::swap(posterior_, next_posterior_);
   std::swap(particles_, next_particles_);
   steps_ = t;
+  predictions_ = 0;
   s.seconds = since(t_step);
   summary_ = s;
   return summary_;

@@ -63,4 +63,14 @@ BinghamMixture predict(const BinghamMixture& mixture, const Quaternion& u, const
   return BinghamMixture::from_log_weights(mixture.log_weights(), std::move(components));
 }
 
+void predict(const BinghamMixture& mixture, const Quaternion& u, const Bingham& noise, BinghamMixture& out,
+             const FitOptions& fit) {
+  if (&out == &mixture) throw std::invalid_argument("predict: out must not be the input mixture");
+  const Quaternion t = models_detail::checked_unit(u, "predict", "rotation u");
+  out.clear_for_assignment();
+  for (std::size_t i = 0; i < mixture.size(); ++i)
+    out.append(mixture.weight(i), compose(noise, rotated(mixture.component(i), t), fit));
+  out.finish_assignment();
+}
+
 }  // namespace bmm

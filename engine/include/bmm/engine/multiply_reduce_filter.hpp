@@ -54,6 +54,9 @@ class MultiplyReduceFilter final : public OrientationFilter {
   ~MultiplyReduceFilter() override;
 
   const StepSummary& step(const BinghamMixture& measurement) override;
+  /// The posterior becomes predict(posterior(), u, noise) (models/motion.hpp: each component rotated
+  /// exactly and composed with the noise by the second moment; weights unchanged).
+  void predict(const Quaternion& u, const Bingham& noise) override;
   void reset() override;
   void reset(const BinghamMixture& prior) override;
   /// n_max: the posterior's storage.

@@ -1,10 +1,12 @@
 #pragma once
 // The interface of the two sequential fusion filters of the paper (II.C) and what a step reports.
 //
-// Static object, no dynamic model (eq. 6): p(q | z_0..z_t) ∝ p(z_t | q) p(q | z_0..z_{t-1}), with the
+// The paper's static object (eq. 6): p(q | z_0..z_t) ∝ p(z_t | q) p(q | z_0..z_{t-1}), with the
 // measurement likelihood p(z_t | q) given as a Bingham mixture over q (models/measurement_models.hpp
 // turns a measurement into one, eqs. 8-11). The first prior is uniform, or one the caller gives
-// (reset(prior)).
+// (reset(prior)). A moving object adds a prediction between steps, predict(u, noise): the state
+// moves as x_t = n_t o u_t o x_{t-1} with a known rotation u_t and process noise n_t
+// (models/motion.hpp); without predict() a filter is the paper's.
 //
 // Each filter is a composition of stages (smc_filter.hpp, multiply_reduce_filter.hpp), each an
 // interface a user can implement and inject; the built-in stages are chosen by value in the options.
@@ -16,6 +18,8 @@
 //     included, through their reserve()); after the first step a step allocates nothing;
 //   - step() has the strong guarantee: if a stage throws, the filter is as it was before the step
 //     (posterior, particles, steps(), last_summary()) and the exception propagates;
+//   - predict() has the same guarantees as step(): no allocation after the first step, strong
+//     exception guarantee, same seed same result on any thread count;
 //   - reset() returns to the uniform prior and reset(prior) starts from a given prior mixture, both
 //     without allocating (for a prior of at most prior_capacity() components); after reset() a
 //     filter repeats the results of a newly constructed one.
@@ -63,6 +67,10 @@ class OrientationFilter {
   virtual ~OrientationFilter() = default;
   /// Fuses one measurement, given as its likelihood mixture over q. Strong guarantee (file comment).
   virtual const StepSummary& step(const BinghamMixture& measurement) = 0;
+  /// Moves the state by a known rotation `u` (unit quaternion, validated) and process noise `noise`
+  /// (any Bingham; gaussian_noise(kp) is the isotropic one about the identity): x -> n o u o x with n
+  /// ~ noise, before the next step. Any number of predictions may come between two steps.
+  virtual void predict(const Quaternion& u, const Bingham& noise) = 0;
   /// Back to the uniform prior, steps() = 0: the filter then repeats a new filter's results.
   virtual void reset() = 0;
   /// Starts again from `prior` (non-empty; it becomes posterior() until the next step), steps() = 0.

@@ -74,6 +74,11 @@ class SmcFilter final : public OrientationFilter {
   ~SmcFilter() override;
 
   const StepSummary& step(const BinghamMixture& measurement) override;
+  /// Each particle x becomes n o u o x with its own noise sample n (exact sampler, seeded by the
+  /// filter's seed, the step count and the predictions since the last step); the posterior mixture
+  /// becomes predict(posterior(), u, noise) (models/motion.hpp: rotated exactly, the noise by the
+  /// second moment).
+  void predict(const Quaternion& u, const Bingham& noise) override;
   void reset() override;
   /// The particles are drawn from `prior` by the prior sampler (the seed of a new filter's first
   /// prior), so reset(BinghamMixture(Bingham::uniform())) is reset().
@@ -108,6 +113,7 @@ class SmcFilter final : public OrientationFilter {
   BinghamMixture posterior_;
   BinghamMixture next_posterior_;         // the step's fit, swapped in when the step succeeds
   std::size_t steps_ = 0;
+  std::size_t predictions_ = 0;           // since the last step or reset: the prediction seeds
   StepSummary summary_;
 };
 

@@ -54,5 +54,11 @@ Bingham compose(const Bingham& noise, const Bingham& b, const FitOptions& fit = 
 /// the weights (and log-weights) are unchanged. `u` unit as in rotated().
 BinghamMixture predict(const BinghamMixture& mixture, const Quaternion& u, const Bingham& noise,
                        const FitOptions& fit = composition_fit_options());
+/// The same into `out` (its storage reused: no allocation when it has held or reserved
+/// mixture.size() components), with the weights carried as weight(i) and renormalized (a weight that
+/// underflowed to 0 stays 0). `out` must not be `mixture`; after an exception `out` is not a density
+/// (assign it again).
+void predict(const BinghamMixture& mixture, const Quaternion& u, const Bingham& noise, BinghamMixture& out,
+             const FitOptions& fit = composition_fit_options());
 
 }  // namespace bmm
