@@ -1,8 +1,10 @@
 // One whole filter step, stage by stage: SMC with the 28-component view-classification model (the
 // card's stress case) and M+R (28-component measurement x N_max = 10 prior), on 1 and 2 threads.
-// Per-stage times are reported as counters from the filter's own StepSummary.
+// Per-stage times are reported as counters from the filter's own StepSummary. The prediction of a
+// moving object (predict(u, noise) between steps) on the same filters, for its cost beside a step.
 #include "bmm/engine/filters.hpp"
 #include "bmm/models/measurement_models.hpp"
+#include "bmm/models/motion.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -100,5 +102,41 @@ void BM_mr_step_views28_nmax10(benchmark::State& state) {
   times.report(state);
 }
 BENCHMARK(BM_mr_step_views28_nmax10)->ArgNames({"threads"})->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A known rotation of ~6 degrees and isotropic process noise (kp = -2000: ~1 degree).
+const bmm::Quaternion kMotion = bmm::Quaternion(0.9986, 0.0300, 0.0400, 0.0).normalized();
+
+void BM_smc_predict(benchmark::State& state) {
+  bmm::ViewModelOptions vo;
+  vo.directions = half_sphere_directions(28);
+  const bmm::ViewClassificationModel model(vo);
+  bmm::SmcOptions o;
+  o.particles = static_cast<std::size_t>(state.range(0));
+  o.threads = static_cast<int>(state.range(1));
+  bmm::SmcFilter filter(o);
+  for (int i = 0; i < 3; ++i) filter.step(view_measurement(model, 28, i));
+  const bmm::Bingham noise = bmm::gaussian_noise(-2000);
+  for (auto _ : state) filter.predict(kMotion, noise);
+  state.counters["components"] = double(filter.posterior().size());
+}
+BENCHMARK(BM_smc_predict)
+    ->ArgNames({"particles", "threads"})
+    ->ArgsProduct({{100000, 1000000}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_mr_predict_nmax10(benchmark::State& state) {
+  bmm::ViewModelOptions vo;
+  vo.directions = half_sphere_directions(28);
+  const bmm::ViewClassificationModel model(vo);
+  bmm::MultiplyReduceOptions o;
+  o.n_max = 10;
+  bmm::MultiplyReduceFilter filter(o);
+  for (int i = 0; i < 3; ++i) filter.step(view_measurement(model, 28, i));
+  const bmm::Bingham noise = bmm::gaussian_noise(-2000);
+  for (auto _ : state) filter.predict(kMotion, noise);
+  state.counters["components"] = double(filter.posterior().size());
+}
+BENCHMARK(BM_mr_predict_nmax10)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -144,6 +145,42 @@ TEST_CASE("M+R predict: the posterior is models/motion.hpp's predict of the prev
     CHECK(same_mixture(filter.posterior(), expected));
     CHECK(filter.steps() == static_cast<std::size_t>(t + 1));
   }
+}
+
+TEST_CASE("predict(u) without noise: the particles are u o x, the mixtures rotated exactly") {
+  std::mt19937_64 rng(24);
+  const GaussianMeasurementModel model;
+  SmcOptions so;
+  so.particles = 5000;
+  SmcFilter smc(so);
+  MultiplyReduceFilter mr;
+  for (int t = 0; t < 3; ++t) {
+    const BinghamMixture l = model.measurement_mixture(random_rotation(rng));
+    smc.step(l);
+    mr.step(l);
+  }
+  const Quaternion u = random_rotation(rng);
+  const QuaternionArray<double> before = [&] {
+    QuaternionArray<double> a(smc.particles().size());
+    for (std::size_t k = 0; k < a.size(); ++k) a.set(k, smc.particles()[k]);
+    return a;
+  }();
+  for (OrientationFilter* f : {static_cast<OrientationFilter*>(&smc), static_cast<OrientationFilter*>(&mr)}) {
+    CAPTURE(f->name());
+    const BinghamMixture posterior = f->posterior();
+    f->predict(u);
+    BinghamMixture expected;
+    rotated(posterior, u, expected);
+    CHECK(same_mixture(f->posterior(), expected));
+    for (std::size_t i = 0; i < posterior.size(); ++i)
+      CHECK(f->posterior().component(i).kappa() == posterior.component(i).kappa());
+  }
+  double worst = 0;
+  for (std::size_t k = 0; k < before.size(); ++k)
+    worst = std::max(worst, ((u * before[k]).wxyz() - smc.particles()[k].wxyz()).cwiseAbs().maxCoeff());
+  // Four products summed per component (FMA or not) and the renormalization: a few ulp of 1.
+  CHECK(worst <= 8 * std::numeric_limits<double>::epsilon());
+  check_contains(invalid_argument_of([&] { smc.predict(Quaternion(0, 0, 0, 0)); }), {"rotated: rotation u"});
 }
 
 TEST_CASE("predict gives the same particles and posteriors on 1 and 2 threads") {

@@ -154,6 +154,23 @@ TEST_CASE("predict: each component rotated and composed, the log-weights unchang
   }
 }
 
+TEST_CASE("rotated(mixture, u, out): every component rotated, the weights carried") {
+  std::mt19937_64 rng(17);
+  std::vector<Bingham> components;
+  for (int i = 0; i < 3; ++i) components.emplace_back(Eigen::Vector3d(-90, -40, -4 - i), random_basis(rng));
+  components.push_back(Bingham::uniform());
+  BinghamMixture m({0.5, 0.3, 0.15, 0.05}, components);
+  const Quaternion u = random_rotation(rng);
+  BinghamMixture out;
+  rotated(m, u, out);
+  REQUIRE(out.size() == m.size());
+  for (std::size_t i = 0; i < m.size(); ++i) {
+    CHECK(out.weight(i) == doctest::Approx(m.weight(i)).epsilon(1e-15));
+    CHECK(out.component(i).basis() == rotated(m.component(i), u).basis());
+  }
+  check_contains(invalid_argument_of([&] { rotated(m, u, m); }), {"must not be the input"});
+}
+
 TEST_CASE("rotated and predict refuse a non-unit or NaN rotation, naming it") {
   const Bingham b(Eigen::Vector3d(-10, -5, -1), Eigen::Matrix4d::Identity());
   const BinghamMixture m(b);
@@ -162,5 +179,7 @@ TEST_CASE("rotated and predict refuse a non-unit or NaN rotation, naming it") {
   for (const Quaternion& u : {Quaternion{2, 0, 0, 0}, Quaternion{0, 0, 0, 0}, Quaternion{nan, 0, 0, 0}}) {
     check_contains(invalid_argument_of([&] { (void)rotated(b, u); }), {"rotated: rotation u", "expected a unit quaternion"});
     check_contains(invalid_argument_of([&] { (void)predict(m, u, noise); }), {"predict: rotation u"});
+    BinghamMixture out;
+    check_contains(invalid_argument_of([&] { rotated(m, u, out); }), {"rotated: rotation u"});
   }
 }

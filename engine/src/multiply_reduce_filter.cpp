@@ -58,6 +58,11 @@ void MultiplyReduceFilter::predict(const Quaternion& u, const Bingham& noise) {
   std::swap(posterior_, next_posterior_);
 }
 
+void MultiplyReduceFilter::predict(const Quaternion& u) {
+  rotated(posterior_, u, next_posterior_);  // scratch; validates u
+  std::swap(posterior_, next_posterior_);
+}
+
 const StepSummary& MultiplyReduceFilter::step(const BinghamMixture& measurement) {
   if (measurement.empty()) throw std::invalid_argument("MultiplyReduceFilter::step: the measurement mixture is empty");
   StepSummary s;

@@ -95,6 +95,18 @@ void SmcFilter::predict(const Quaternion& u, const Bingham& noise) {
   ++predictions_;
 }
 
+void SmcFilter::predict(const Quaternion& u) {
+  rotated(posterior_, u, next_posterior_);  // validates u (std::invalid_argument)
+  const Quaternion t = u.normalized();
+  arena_->execute([&] {
+    const MutableQuaternionSpan<double> next = next_particles_.mutable_view();
+    multiply<double>(t, particles_.view(), next);
+    normalize<double>(next_particles_.view(), next);
+  });
+  std::swap(posterior_, next_posterior_);
+  std::swap(particles_, next_particles_);
+}
+
 const StepSummary& SmcFilter::step(const BinghamMixture& measurement) {
   if (measurement.empty()) throw std::invalid_argument("SmcFilter::step: the measurement mixture is empty");
   const std::size_t t = steps_ + 1;

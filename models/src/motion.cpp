@@ -38,6 +38,14 @@ Bingham rotated(const Bingham& b, const Quaternion& u) {
   return Bingham(b.kappa(), left_multiplication_matrix(t) * b.basis());
 }
 
+void rotated(const BinghamMixture& mixture, const Quaternion& u, BinghamMixture& out) {
+  if (&out == &mixture) throw std::invalid_argument("rotated: out must not be the input mixture");
+  const Quaternion t = models_detail::checked_unit(u, "rotated", "rotation u");
+  out.clear_for_assignment();
+  for (std::size_t i = 0; i < mixture.size(); ++i) out.append(mixture.weight(i), rotated(mixture.component(i), t));
+  out.finish_assignment();
+}
+
 Eigen::Matrix4d composed_scatter(const Eigen::Matrix4d& noise_scatter, const Eigen::Matrix4d& scatter) {
   const auto& L = basis_left_matrices();
   Eigen::Matrix4d out = Eigen::Matrix4d::Zero();

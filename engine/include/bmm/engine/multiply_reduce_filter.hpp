@@ -57,6 +57,8 @@ class MultiplyReduceFilter final : public OrientationFilter {
   /// The posterior becomes predict(posterior(), u, noise) (models/motion.hpp: each component rotated
   /// exactly and composed with the noise by the second moment; weights unchanged).
   void predict(const Quaternion& u, const Bingham& noise) override;
+  /// The posterior becomes rotated(posterior(), u): each component's basis turned, exactly.
+  void predict(const Quaternion& u) override;
   void reset() override;
   void reset(const BinghamMixture& prior) override;
   /// n_max: the posterior's storage.

@@ -71,6 +71,8 @@ class OrientationFilter {
   /// (any Bingham; gaussian_noise(kp) is the isotropic one about the identity): x -> n o u o x with n
   /// ~ noise, before the next step. Any number of predictions may come between two steps.
   virtual void predict(const Quaternion& u, const Bingham& noise) = 0;
+  /// The known rotation alone, without process noise: x -> u o x, exactly (no random numbers).
+  virtual void predict(const Quaternion& u) = 0;
   /// Back to the uniform prior, steps() = 0: the filter then repeats a new filter's results.
   virtual void reset() = 0;
   /// Starts again from `prior` (non-empty; it becomes posterior() until the next step), steps() = 0.

@@ -79,6 +79,8 @@ class SmcFilter final : public OrientationFilter {
   /// becomes predict(posterior(), u, noise) (models/motion.hpp: rotated exactly, the noise by the
   /// second moment).
   void predict(const Quaternion& u, const Bingham& noise) override;
+  /// Each particle x becomes u o x; the posterior mixture rotated(posterior(), u).
+  void predict(const Quaternion& u) override;
   void reset() override;
   /// The particles are drawn from `prior` by the prior sampler (the seed of a new filter's first
   /// prior), so reset(BinghamMixture(Bingham::uniform())) is reset().

@@ -36,6 +36,10 @@ Eigen::Matrix4d left_multiplication_matrix(const Quaternion& q);
 /// kUnitNormTolerance; std::invalid_argument otherwise); it is normalized to full precision first.
 Bingham rotated(const Bingham& b, const Quaternion& u);
 
+/// Every component of `mixture` rotated by `u` (exact; the weights carried as weight(i) and
+/// renormalized, as in predict() below), into `out` (storage reused; not `mixture`).
+void rotated(const BinghamMixture& mixture, const Quaternion& u, BinghamMixture& out);
+
 /// E[(n o y)(n o y)^T] for independent n and y with second moments `noise_scatter` = E[n n^T] and
 /// `scatter` = E[y y^T] (the sum over i, j above). Symmetric, with trace(noise) trace(scatter).
 /// Unchecked.
