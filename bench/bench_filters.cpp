@@ -36,6 +36,13 @@ bmm::BinghamMixture view_measurement(const bmm::ViewClassificationModel& model, 
   return model.measurement_mixture(camera, p);
 }
 
+// The view-classification model over those 28 directions.
+bmm::ViewClassificationModel view_model() {
+  bmm::ViewModelOptions vo;
+  vo.directions = half_sphere_directions(28);
+  return bmm::ViewClassificationModel(vo);
+}
+
 // Per-stage milliseconds, averaged over the benchmark's iterations.
 struct StageTimes {
   double weighting = 0, resampling = 0, fit = 0, sampling = 0, product = 0, reduction = 0, components = 0;
@@ -64,9 +71,7 @@ struct StageTimes {
 };
 
 void BM_smc_step_views28(benchmark::State& state) {
-  bmm::ViewModelOptions vo;
-  vo.directions = half_sphere_directions(28);
-  const bmm::ViewClassificationModel model(vo);
+  const bmm::ViewClassificationModel model = view_model();
   bmm::SmcOptions o;
   o.particles = static_cast<std::size_t>(state.range(0));
   o.threads = static_cast<int>(state.range(1));
@@ -87,9 +92,7 @@ BENCHMARK(BM_smc_step_views28)
     ->UseRealTime();
 
 void BM_mr_step_views28_nmax10(benchmark::State& state) {
-  bmm::ViewModelOptions vo;
-  vo.directions = half_sphere_directions(28);
-  const bmm::ViewClassificationModel model(vo);
+  const bmm::ViewClassificationModel model = view_model();
   bmm::MultiplyReduceOptions o;
   o.n_max = 10;
   o.threads = static_cast<int>(state.range(0));
@@ -107,9 +110,7 @@ BENCHMARK(BM_mr_step_views28_nmax10)->ArgNames({"threads"})->Arg(1)->Arg(2)->Uni
 const bmm::Quaternion kMotion = bmm::Quaternion(0.9986, 0.0300, 0.0400, 0.0).normalized();
 
 void BM_smc_predict(benchmark::State& state) {
-  bmm::ViewModelOptions vo;
-  vo.directions = half_sphere_directions(28);
-  const bmm::ViewClassificationModel model(vo);
+  const bmm::ViewClassificationModel model = view_model();
   bmm::SmcOptions o;
   o.particles = static_cast<std::size_t>(state.range(0));
   o.threads = static_cast<int>(state.range(1));
@@ -126,9 +127,7 @@ BENCHMARK(BM_smc_predict)
     ->UseRealTime();
 
 void BM_mr_predict_nmax10(benchmark::State& state) {
-  bmm::ViewModelOptions vo;
-  vo.directions = half_sphere_directions(28);
-  const bmm::ViewClassificationModel model(vo);
+  const bmm::ViewClassificationModel model = view_model();
   bmm::MultiplyReduceOptions o;
   o.n_max = 10;
   bmm::MultiplyReduceFilter filter(o);

@@ -40,6 +40,12 @@ bool same_particles(QuaternionSpan<double> a, QuaternionSpan<double> b) {
   return true;
 }
 
+QuaternionArray<double> copy_of(QuaternionSpan<double> p) {
+  QuaternionArray<double> a(p.size());
+  for (std::size_t k = 0; k < a.size(); ++k) a.set(k, p[k]);
+  return a;
+}
+
 // A rotating object: truth x_t = u_t o x_{t-1}, u_t a few degrees about a slowly turning axis;
 // measurements z_t = w_t o x_t with w_t ~ B(kappa (1, 1, 1)) about the identity (paper eq. 15).
 struct MovingSequence {
@@ -160,11 +166,7 @@ TEST_CASE("predict(u) without noise: the particles are u o x, the mixtures rotat
     mr.step(l);
   }
   const Quaternion u = random_rotation(rng);
-  const QuaternionArray<double> before = [&] {
-    QuaternionArray<double> a(smc.particles().size());
-    for (std::size_t k = 0; k < a.size(); ++k) a.set(k, smc.particles()[k]);
-    return a;
-  }();
+  const QuaternionArray<double> before = copy_of(smc.particles());
   for (OrientationFilter* f : {static_cast<OrientationFilter*>(&smc), static_cast<OrientationFilter*>(&mr)}) {
     CAPTURE(f->name());
     const BinghamMixture posterior = f->posterior();
@@ -217,11 +219,7 @@ TEST_CASE("predict refuses a non-unit rotation and leaves the filter as it was")
     CAPTURE(f->name());
     f->step(model.measurement_mixture(Quaternion(1, 0, 0, 0)));
     const BinghamMixture before = f->posterior();
-    const QuaternionArray<double> particles_before = [&] {
-      QuaternionArray<double> a(smc.particles().size());
-      for (std::size_t k = 0; k < a.size(); ++k) a.set(k, smc.particles()[k]);
-      return a;
-    }();
+    const QuaternionArray<double> particles_before = copy_of(smc.particles());
     check_contains(invalid_argument_of([&] { f->predict(Quaternion(1, 1, 0, 0), noise); }),
                    {"predict: rotation u", "expected a unit quaternion"});
     CHECK(same_mixture(f->posterior(), before));
