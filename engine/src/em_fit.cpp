@@ -102,7 +102,7 @@ bool start_parameters(const BinghamMixture& initial, QuaternionSpan<double> samp
   double& alpha_u = p.alpha_u;
   bool& has_uniform = p.has_uniform;
   for (std::size_t i = 0; i < initial.size(); ++i) {
-    if (is_uniform(initial.component(i))) {
+    if (initial.component(i).is_uniform()) {
       alpha_u += initial.weight(i);
     } else if (initial.weight(i) > 0) {
       comps.push_back(initial.component(i));

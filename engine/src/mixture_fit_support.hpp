@@ -130,7 +130,6 @@ inline QuadraticFormCoefficients<double> coefficients_of(const Bingham& b, doubl
   return c;
 }
 
-inline bool is_uniform(const Bingham& b) { return b.kappa().isZero(0.0); }
 
 // ---------------------------------------------------------------------------------------------
 // Input validation, once per fit (the passes below trust their input).

@@ -278,7 +278,7 @@ void finish(Workspace& work, QuaternionSpan<double> samples, std::span<const dou
   }
   out.assign_unnormalized(component_weights, components);
   for (std::size_t i = 0; i < out.size(); ++i)
-    if (is_uniform(out.component(i))) summary.uniform_weight += out.weight(i);
+    if (out.component(i).is_uniform()) summary.uniform_weight += out.weight(i);
 }
 
 }  // namespace

@@ -5,6 +5,9 @@
 #include "bmm/models/sampling.hpp"
 #include "filter_support.hpp"
 
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
 #include <stdexcept>
 #include <utility>
 
@@ -83,12 +86,24 @@ void SmcFilter::draw_prior() {
 void SmcFilter::predict(const Quaternion& u, const Bingham& noise) {
   bmm::predict(posterior_, u, noise, next_posterior_);  // validates u (std::invalid_argument)
   const Quaternion t = u.normalized();
+  const std::uint64_t seed = filter_detail::prediction_seed(options_.seed, steps_, predictions_);
+  // One sampling block per task, composed while it is in cache: block b draws from block number b
+  // of the seed, exactly as one bmm::sample call over all particles would.
+  SamplingOptions noise_sampling;
+  const std::size_t block = noise_sampling.block_size;
+  const std::size_t blocks = (options_.particles + block - 1) / block;
   arena_->execute([&] {
-    const MutableQuaternionSpan<double> next = next_particles_.mutable_view();
-    sample(noise, filter_detail::prediction_seed(options_.seed, steps_, predictions_), next);
-    multiply<double>(next_particles_.view(), t, next);                  // n o u
-    multiply<double>(next_particles_.view(), particles_.view(), next);  // (n o u) o x
-    normalize<double>(next_particles_.view(), next);
+    oneapi::tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
+      const std::size_t begin = b * block, count = std::min(block, options_.particles - begin);
+      const MutableQuaternionSpan<double> next = next_particles_.mutable_view().subspan(begin, count);
+      const QuaternionSpan<double> drawn = next_particles_.view().subspan(begin, count);
+      SamplingOptions o = noise_sampling;
+      o.first_stream = b;
+      sample(noise, seed, next, o);
+      multiply<double>(drawn, t, next);                                         // n o u
+      multiply<double>(drawn, particles_.view().subspan(begin, count), next);  // (n o u) o x
+      normalize<double>(drawn, next);
+    });
   });
   std::swap(posterior_, next_posterior_);
   std::swap(particles_, next_particles_);

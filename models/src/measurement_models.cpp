@@ -44,8 +44,6 @@ std::vector<double> normalized(std::span<const double> alpha) {
   return out;
 }
 
-bool is_uniform(const Bingham& b) { return b.kappa().isZero(0.0); }
-
 // Basis columns v_i -> v_i* o t (eq. 10 -> 11): conjugation and right multiplication by a unit
 // quaternion are orthogonal maps of R^4, so the new basis is orthonormal again.
 Bingham left_inverted(const Bingham& b, const Quaternion& t) {
@@ -70,7 +68,7 @@ BinghamMixture left_noise_likelihood(const BinghamMixture& noise, const Quaterni
   const Quaternion t = checked_unit(z, "left_noise_likelihood", "measurement z");
   std::vector<Bingham> components;
   components.reserve(noise.size());
-  for (const Bingham& b : noise.components()) components.push_back(is_uniform(b) ? b : left_inverted(b, t));
+  for (const Bingham& b : noise.components()) components.push_back(b.is_uniform() ? b : left_inverted(b, t));
   return BinghamMixture::from_unnormalized(std::vector<double>(noise.weights().begin(), noise.weights().end()),
                                            std::move(components));
 }

@@ -8,8 +8,6 @@
 namespace bmm {
 namespace {
 
-bool is_uniform(const Bingham& b) { return b.kappa().isZero(0.0); }
-
 // L(e_i) for the basis quaternions e_0 = 1, e_1 = i, e_2 = j, e_3 = k.
 const std::array<Eigen::Matrix4d, 4>& basis_left_matrices() {
   static const std::array<Eigen::Matrix4d, 4> matrices = [] {
@@ -34,7 +32,7 @@ Eigen::Matrix4d left_multiplication_matrix(const Quaternion& q) {
 
 Bingham rotated(const Bingham& b, const Quaternion& u) {
   const Quaternion t = models_detail::checked_unit(u, "rotated", "rotation u");
-  if (is_uniform(b)) return b;
+  if (b.is_uniform()) return b;
   return Bingham(b.kappa(), left_multiplication_matrix(t) * b.basis());
 }
 
@@ -57,7 +55,7 @@ Eigen::Matrix4d composed_scatter(const Eigen::Matrix4d& noise_scatter, const Eig
 }
 
 Bingham compose(const Bingham& noise, const Bingham& b, const FitOptions& fit) {
-  if (is_uniform(noise) || is_uniform(b)) return Bingham::uniform();
+  if (noise.is_uniform() || b.is_uniform()) return Bingham::uniform();
   const Eigen::Matrix4d S = composed_scatter(noise.scatter(), b.scatter());
   return fit_bingham(S / S.trace(), fit);
 }

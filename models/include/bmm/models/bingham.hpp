@@ -35,6 +35,8 @@ class Bingham {
   static Bingham from_parameter_matrix(const Matrix4& A);
 
   const Vector3& kappa() const { return kappa_; }
+  /// K = 0 exactly: the uniform distribution on S^3, whatever V.
+  bool is_uniform() const { return kappa_.isZero(0.0); }
   const Matrix4& basis() const { return V_; }
   Vector4 mode() const { return V_.col(3); }
   Quaternion mode_quaternion() const { return Quaternion::from_wxyz(V_.col(3)); }
