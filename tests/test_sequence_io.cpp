@@ -279,3 +279,109 @@ TEST_CASE("writers refuse what the readers would reject, naming the row") {
   const std::vector<Eigen::Vector3d> dirs = {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(1, 1, 0)};
   check_contains(invalid_argument_of([&] { format_directions_csv(dirs); }), {"direction 1", "has norm 1.41"});
 }
+
+// --- motion columns u_w,u_x,u_y,u_z (moving objects) ---------------------------------------------
+
+TEST_CASE("motion columns round-trip bit for bit in both sequences and are found by name anywhere") {
+  std::mt19937_64 rng(53);
+  RotationSequence seq = random_rotation_sequence(rng, 12);
+  for (std::size_t i = 0; i < seq.size(); ++i) seq.motions.push_back(random_quaternion(rng));
+  const std::string text = format_rotation_sequence_csv(seq);
+  CHECK(text.rfind("view,w,x,y,z,u_w,u_x,u_y,u_z\n", 0) == 0);
+  const RotationSequence back = parse_rotation_sequence_csv(text, "mem");
+  REQUIRE(back.motions.size() == seq.size());
+  for (std::size_t i = 0; i < seq.size(); ++i) CHECK(same_bits(back.motions[i], seq.motions[i]));
+  CHECK(format_rotation_sequence_csv(back) == text);
+
+  ViewSequence views = random_view_sequence(rng, 9, 3);
+  for (std::size_t i = 0; i < views.size(); ++i) views.motions.push_back(random_quaternion(rng));
+  const std::string view_text = format_view_sequence_csv(views);
+  CHECK(view_text.rfind("view,cam_w,cam_x,cam_y,cam_z,p_0,p_1,p_2,u_w,u_x,u_y,u_z\n", 0) == 0);
+  const ViewSequence view_back = parse_view_sequence_csv(view_text, "mem");
+  CHECK(view_back.direction_count == 3);
+  REQUIRE(view_back.motions.size() == views.size());
+  for (std::size_t i = 0; i < views.size(); ++i) CHECK(same_bits(view_back.motions[i], views.motions[i]));
+  CHECK(format_view_sequence_csv(view_back) == view_text);
+
+  // Any position and order: u columns first, shuffled, and between the fixed columns.
+  const RotationSequence moved = parse_rotation_sequence_csv(
+      "u_z,view,u_x,w,x,u_w,y,z,u_y\n0.6,0,0,1,0,0.8,0,0,0\n0,1,0,0,1,1,0,0,0\n", "moved");
+  REQUIRE(moved.size() == 2);
+  CHECK(moved.views[1] == 1);
+  CHECK(moved.orientations[1].x == 1);
+  CHECK(moved.motions[0].w == 0.8);
+  CHECK(moved.motions[0].z == 0.6);
+  CHECK(moved.motions[1].w == 1);
+  const ViewSequence view_moved =
+      parse_view_sequence_csv("view,u_w,u_x,u_y,u_z,cam_w,cam_x,cam_y,cam_z,p_0,p_1\n3,1,0,0,0,1,0,0,0,0.5,0.5\n", "v");
+  CHECK(view_moved.direction_count == 2);
+  CHECK(view_moved.probabilities_of(0)[1] == 0.5);
+  // Without the columns nothing changes: no motions, and the writer writes none.
+  const RotationSequence still = parse_rotation_sequence_csv("view,w,x,y,z\n0,1,0,0,0\n", "still");
+  CHECK(still.motions.empty());
+  CHECK(format_rotation_sequence_csv(still) == "view,w,x,y,z\n0,1,0,0,0\n");
+}
+
+TEST_CASE("the first row's motion may be left empty, every other one must be a unit quaternion") {
+  const RotationSequence s = parse_rotation_sequence_csv("view,w,x,y,z,u_w,u_x,u_y,u_z\n0,1,0,0,0,,,,\n"
+                                                         "1,1,0,0,0,0,1,0,0\n", "first");
+  REQUIRE(s.motions.size() == 2);
+  CHECK(s.motions[0].w == 1);
+  CHECK(s.motions[0].x == 0);
+  CHECK(s.motions[1].x == 1);
+  check_contains(error_of<Error>([] {
+                   parse_rotation_sequence_csv("view,w,x,y,z,u_w,u_x,u_y,u_z\n0,1,0,0,0,,,,\n1,1,0,0,0,,,,\n", "f");
+                 }),
+                 {"f:3:", "column \"u_w\"", "empty"});
+  check_contains(error_of<Error>([] {
+                   parse_rotation_sequence_csv("view,w,x,y,z,u_w,u_x,u_y,u_z\n0,1,0,0,0,1,0,0,0\n1,1,0,0,0,2,0,0,0\n", "f");
+                 }),
+                 {"f:3:", "\"u_w\",\"u_x\",\"u_y\",\"u_z\"", "motion quaternion", "norm 2", "expected a unit quaternion"});
+  check_contains(error_of<Error>([] {
+                   parse_view_sequence_csv("view,cam_w,cam_x,cam_y,cam_z,p_0,u_w,u_x,u_y,u_z\n0,1,0,0,0,1,1,0,0,0\n"
+                                           "1,1,0,0,0,1,nan,0,0,0\n", "v");
+                 }),
+                 {"v:3:", "column \"u_w\"", "nan"});
+  // A half-empty first row is not "left empty".
+  check_contains(error_of<Error>([] {
+                   parse_rotation_sequence_csv("view,w,x,y,z,u_w,u_x,u_y,u_z\n0,1,0,0,0,1,,,\n", "f");
+                 }),
+                 {"f:2:", "column \"u_x\""});
+}
+
+TEST_CASE("motion headers: all four columns or none, each once, the other columns as before") {
+  check_contains(error_of<Error>([] { parse_rotation_sequence_csv("view,w,x,y,z,u_w,u_x\n0,1,0,0,0,1,0\n", "h"); }),
+                 {"h:1:", "motion columns \"u_y\",\"u_z\" missing", "all four columns or none"});
+  check_contains(error_of<Error>([] { parse_rotation_sequence_csv("view,w,x,y,z,u_w,u_x,u_y\n0,1,0,0,0,1,0,0\n", "h"); }),
+                 {"h:1:", "motion column \"u_z\" missing"});
+  check_contains(error_of<Error>([] {
+                   parse_rotation_sequence_csv("view,w,x,y,z,u_w,u_x,u_y,u_z,u_x\n0,1,0,0,0,1,0,0,0,0\n", "h");
+                 }),
+                 {"h:1:", "\"u_x\" appears twice", "columns 7 and 10"});
+  // The fixed columns are still checked, at their own positions in the file.
+  check_contains(error_of<Error>([] { parse_rotation_sequence_csv("u_w,u_x,u_y,u_z,view,w,x,q,z\n1,0,0,0,0,1,0,0,0\n", "h"); }),
+                 {"h:1:", "column 8 is 'q'", "expected \"y\""});
+  check_contains(error_of<Error>([] { parse_view_sequence_csv("view,cam_w,cam_x,cam_y,cam_z,u_w,u_x,u_y,u_z\n", "h"); }),
+                 {"h:1:", "missing column \"p_0\""});
+  // A data row needs every column of the header, motion columns included.
+  check_contains(error_of<Error>([] { parse_rotation_sequence_csv("view,w,x,y,z,u_w,u_x,u_y,u_z\n0,1,0,0,0\n", "h"); }),
+                 {"h:2:", "column \"u_w\": missing", "view,w,x,y,z,u_w,u_x,u_y,u_z"});
+}
+
+TEST_CASE("the writers refuse motions that the readers would reject") {
+  RotationSequence s;
+  s.views = {0, 1};
+  s.orientations = {Quaternion{}, Quaternion{}};
+  s.motions = {Quaternion{}};
+  check_contains(invalid_argument_of([&] { format_rotation_sequence_csv(s); }),
+                 {"1 motions for 2 views", "none, or one per view"});
+  s.motions = {Quaternion{}, Quaternion{0.5, 0, 0, 0}};
+  check_contains(invalid_argument_of([&] { format_rotation_sequence_csv(s); }), {"row 1 (view 1)", "motion quaternion", "norm 0.5"});
+  ViewSequence v;
+  v.direction_count = 1;
+  v.views = {0};
+  v.cameras = {Quaternion{}};
+  v.probabilities = {1.0};
+  v.motions = {Quaternion{}, Quaternion{}};
+  check_contains(invalid_argument_of([&] { format_view_sequence_csv(v); }), {"2 motions for 1 views"});
+}

@@ -19,6 +19,7 @@ namespace {
 constexpr std::array<std::string_view, 5> kRotationColumns = {"view", "w", "x", "y", "z"};
 constexpr std::array<std::string_view, 5> kViewColumns = {"view", "cam_w", "cam_x", "cam_y", "cam_z"};
 constexpr std::array<std::string_view, 3> kDirectionColumns = {"x", "y", "z"};
+constexpr std::array<std::string_view, 4> kMotionColumns = {"u_w", "u_x", "u_y", "u_z"};
 
 std::string format_double(double v) { return detail::format_number(v, 10); }
 
@@ -73,6 +74,15 @@ std::string check_increasing(bool first, std::uint64_t previous, std::uint64_t v
 
 // --- a strict line-by-line CSV reader --------------------------------------------------------------
 
+/// Where a header's columns are: the optional motion columns u_w, u_x, u_y, u_z (found by name,
+/// anywhere) and the fixed columns (the rest, in order).
+struct HeaderLayout {
+  std::vector<std::string> row_names;  // every column, in file order: what a data row must have
+  std::vector<std::size_t> fixed;      // fixed[k]: the file column of the k-th fixed column
+  bool has_motion = false;
+  std::array<std::size_t, 4> motion{};  // the file columns of u_w, u_x, u_y, u_z
+};
+
 class CsvReader {
  public:
   CsvReader(std::string_view text, std::string_view source, std::string header_form, const ReadLimits& limits)
@@ -107,17 +117,50 @@ class CsvReader {
 
   /// Checks the header already read against `names`.
   void check_header(std::span<const std::string> names) const {
-    const auto& fields = fields_;
-    for (std::size_t c = 0; c < names.size(); ++c) {
-      if (c >= fields.size())
-        throw Error(at() + "header: missing column " + in_quotes(names[c]) + " (expected " + header_form_ + ")");
-      if (fields[c] != names[c])
-        throw Error(at() + "header: column " + std::to_string(c + 1) + " is '" + detail::printable(fields[c]) +
-                    "'; expected " + in_quotes(names[c]) + " (header " + header_form_ + ")");
+    std::vector<std::size_t> all(fields_.size());
+    for (std::size_t c = 0; c < all.size(); ++c) all[c] = c;
+    check_fixed(names, all);
+  }
+
+  /// Splits the header already read into the motion columns (all four or none, each at most once)
+  /// and the others, the fixed columns (checked by check_fixed).
+  HeaderLayout motion_layout() const {
+    HeaderLayout layout;
+    std::array<std::size_t, 4> found{};
+    std::array<bool, 4> seen{};
+    for (std::size_t c = 0; c < fields_.size(); ++c) {
+      layout.row_names.emplace_back(fields_[c]);
+      const auto m = std::find(kMotionColumns.begin(), kMotionColumns.end(), fields_[c]);
+      if (m == kMotionColumns.end()) {
+        layout.fixed.push_back(c);
+        continue;
+      }
+      const auto k = static_cast<std::size_t>(m - kMotionColumns.begin());
+      if (seen[k])
+        throw Error(at() + "header: column " + in_quotes(*m) + " appears twice (columns " + std::to_string(found[k] + 1) +
+                    " and " + std::to_string(c + 1) + ")");
+      seen[k] = true;
+      found[k] = c;
     }
-    if (fields.size() > names.size())
-      throw Error(at() + "header: unexpected column " + std::to_string(names.size() + 1) + " '" +
-                  detail::printable(fields[names.size()]) + "' (expected " + header_form_ + ")");
+    const auto present = static_cast<std::size_t>(std::count(seen.begin(), seen.end(), true));
+    if (present != 0 && present != 4) {
+      std::string missing;
+      for (std::size_t k = 0; k < 4; ++k)
+        if (!seen[k]) {
+          if (!missing.empty()) missing += ',';
+          missing += in_quotes(kMotionColumns[k]);
+        }
+      throw Error(at() + "header: motion column" + (present == 3 ? " " : "s ") + missing +
+                  " missing (the motion u_w,u_x,u_y,u_z comes as all four columns or none)");
+    }
+    layout.has_motion = present == 4;
+    layout.motion = found;
+    return layout;
+  }
+
+  /// Checks the fixed columns of `layout` against `names`.
+  void check_fixed(std::span<const std::string> names, const HeaderLayout& layout) const {
+    check_fixed(names, layout.fixed);
   }
 
   /// The next data row with exactly `names.size()` fields, or false at the end. Trailing blank lines
@@ -148,13 +191,14 @@ class CsvReader {
   }
 
   std::size_t rows() const { return rows_; }
+  std::size_t header_columns() const { return fields_.size(); }
   std::string_view field(std::size_t c) const { return fields_[c]; }
 
-  std::uint64_t view(std::string_view name) const {
-    const auto parsed = parse_uint64(fields_[0]);
+  std::uint64_t view(std::size_t c, std::string_view name) const {
+    const auto parsed = parse_uint64(fields_[c]);
     if (!parsed)
       throw Error(at() + "column " + in_quotes(name) + ": " +
-                  describe_parse_failure(parsed.status, fields_[0], "a non-negative integer"));
+                  describe_parse_failure(parsed.status, fields_[c], "a non-negative integer"));
     return parsed.value;
   }
 
@@ -169,6 +213,21 @@ class CsvReader {
   }
 
  private:
+  // The header's columns at file positions `at_columns` must be `names`, in order.
+  void check_fixed(std::span<const std::string> names, std::span<const std::size_t> at_columns) const {
+    for (std::size_t c = 0; c < names.size(); ++c) {
+      if (c >= at_columns.size())
+        throw Error(at() + "header: missing column " + in_quotes(names[c]) + " (expected " + header_form_ + ")");
+      const std::string_view field = fields_[at_columns[c]];
+      if (field != names[c])
+        throw Error(at() + "header: column " + std::to_string(at_columns[c] + 1) + " is '" + detail::printable(field) +
+                    "'; expected " + in_quotes(names[c]) + " (header " + header_form_ + ")");
+    }
+    if (at_columns.size() > names.size())
+      throw Error(at() + "header: unexpected column " + std::to_string(at_columns[names.size()] + 1) + " '" +
+                  detail::printable(fields_[at_columns[names.size()]]) + "' (expected " + header_form_ + ")");
+  }
+
   // One line without its '\n' (and a trailing '\r'); advances pos_.
   std::string_view next_line() {
     const auto newline = text_.find('\n', pos_);
@@ -218,6 +277,24 @@ std::string columns_range(std::string_view first, std::string_view last) {
   return "columns " + in_quotes(first) + ".." + in_quotes(last);
 }
 
+std::string motion_columns() {
+  const std::vector<std::string> names(kMotionColumns.begin(), kMotionColumns.end());
+  return columns(names, 0, 4);
+}
+
+// The motion u of the current row. The first row's u is ignored by the filters: there it may also be
+// left empty (all four fields), which reads as the identity.
+Quaternion read_motion(const CsvReader& csv, const HeaderLayout& layout, bool first_row) {
+  const auto& c = layout.motion;
+  if (first_row && std::all_of(c.begin(), c.end(), [&](std::size_t k) { return csv.field(k).empty(); }))
+    return Quaternion{};  // (1, 0, 0, 0)
+  const Quaternion u{csv.number(c[0], kMotionColumns[0]), csv.number(c[1], kMotionColumns[1]),
+                     csv.number(c[2], kMotionColumns[2]), csv.number(c[3], kMotionColumns[3])};
+  if (const std::string e = check_unit_quaternion(u, "motion quaternion (u_w, u_x, u_y, u_z)"); !e.empty())
+    throw Error(csv.at() + motion_columns() + ": " + e);
+  return u;
+}
+
 }  // namespace
 
 // --- readers --------------------------------------------------------------------------------------
@@ -225,17 +302,22 @@ std::string columns_range(std::string_view first, std::string_view last) {
 RotationSequence parse_rotation_sequence_csv(std::string_view text, std::string_view source, const ReadLimits& limits) {
   const std::vector<std::string> names(kRotationColumns.begin(), kRotationColumns.end());
   CsvReader csv(text, source, join(names), limits);
-  csv.expect_header(names);
+  csv.header();
+  const HeaderLayout layout = csv.motion_layout();
+  csv.check_fixed(names, layout);
+  if (layout.has_motion) csv.set_header_form(join(names) + ",u_w,u_x,u_y,u_z");
+  const std::vector<std::size_t>& at = layout.fixed;
   RotationSequence seq;
-  while (csv.next_row(names)) {
-    const std::uint64_t view = csv.view(names[0]);
+  while (csv.next_row(layout.row_names)) {
+    const std::uint64_t view = csv.view(at[0], names[0]);
     if (const std::string e = check_increasing(seq.views.empty(), seq.views.empty() ? 0 : seq.views.back(), view);
         !e.empty())
       throw Error(csv.at() + "column " + in_quotes(names[0]) + ": " + e);
-    const Quaternion q{csv.number(1, names[1]), csv.number(2, names[2]), csv.number(3, names[3]),
-                       csv.number(4, names[4])};
+    const Quaternion q{csv.number(at[1], names[1]), csv.number(at[2], names[2]), csv.number(at[3], names[3]),
+                       csv.number(at[4], names[4])};
     if (const std::string e = check_unit_quaternion(q, "quaternion (w, x, y, z)"); !e.empty())
       throw Error(csv.at() + columns(names, 1, 4) + ": " + e);
+    if (layout.has_motion) seq.motions.push_back(read_motion(csv, layout, seq.views.empty()));
     seq.views.push_back(view);
     seq.orientations.push_back(q);
   }
@@ -245,28 +327,32 @@ RotationSequence parse_rotation_sequence_csv(std::string_view text, std::string_
 
 ViewSequence parse_view_sequence_csv(std::string_view text, std::string_view source, const ReadLimits& limits) {
   CsvReader csv(text, source, "view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1}", limits);
-  // D from the header: everything after cam_z must be p_0, p_1, ... in order, at least p_0.
-  const std::size_t fields = csv.header().size();
+  // D from the header: every fixed column after cam_z must be p_0, p_1, ... in order, at least p_0.
+  csv.header();
+  const HeaderLayout layout = csv.motion_layout();
+  const std::size_t fields = layout.fixed.size();
   const std::size_t D = fields > kViewColumns.size() ? fields - kViewColumns.size() : 0;
   const std::vector<std::string> names = view_columns(std::max<std::size_t>(D, 1));
-  csv.check_header(names);
-  if (D > 3) csv.set_header_form("view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_" + std::to_string(D - 1));
-  else csv.set_header_form(join(names));
+  csv.check_fixed(names, layout);
+  const std::string motion_form = layout.has_motion ? ",u_w,u_x,u_y,u_z" : "";
+  if (D > 3) csv.set_header_form("view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_" + std::to_string(D - 1) + motion_form);
+  else csv.set_header_form(join(names) + motion_form);
+  const std::vector<std::size_t>& at = layout.fixed;
   ViewSequence seq;
   seq.direction_count = D;
-  while (csv.next_row(names)) {
-    const std::uint64_t view = csv.view(names[0]);
+  while (csv.next_row(layout.row_names)) {
+    const std::uint64_t view = csv.view(at[0], names[0]);
     if (const std::string e = check_increasing(seq.views.empty(), seq.views.empty() ? 0 : seq.views.back(), view);
         !e.empty())
       throw Error(csv.at() + "column " + in_quotes(names[0]) + ": " + e);
-    const Quaternion cam{csv.number(1, names[1]), csv.number(2, names[2]), csv.number(3, names[3]),
-                         csv.number(4, names[4])};
+    const Quaternion cam{csv.number(at[1], names[1]), csv.number(at[2], names[2]), csv.number(at[3], names[3]),
+                         csv.number(at[4], names[4])};
     if (const std::string e = check_unit_quaternion(cam, "camera quaternion (cam_w, cam_x, cam_y, cam_z)"); !e.empty())
       throw Error(csv.at() + columns(names, 1, 4) + ": " + e);
     double sum = 0;
     for (std::size_t d = 0; d < D; ++d) {
       const std::size_t c = kViewColumns.size() + d;
-      const double p = csv.number(c, names[c]);
+      const double p = csv.number(at[c], names[c]);
       if (p < 0)
         throw Error(csv.at() + "column " + in_quotes(names[c]) + ": " + format_double(p) +
                     " is negative (probabilities must be >= 0)");
@@ -275,6 +361,7 @@ ViewSequence parse_view_sequence_csv(std::string_view text, std::string_view sou
     }
     if (const std::string e = check_probability_sum(sum); !e.empty())
       throw Error(csv.at() + columns_range(names[kViewColumns.size()], names.back()) + ": " + e);
+    if (layout.has_motion) seq.motions.push_back(read_motion(csv, layout, seq.views.empty()));
     seq.views.push_back(view);
     seq.cameras.push_back(cam);
   }
@@ -332,6 +419,20 @@ void append_quaternion(std::string& out, const Quaternion& q) {
                               "): " + what);
 }
 
+void check_motion_count(std::string_view who, std::size_t motions, std::size_t views) {
+  if (motions != 0 && motions != views)
+    throw std::invalid_argument(std::string(who) + ": " + std::to_string(motions) + " motions for " +
+                                std::to_string(views) + " views (expected none, or one per view)");
+}
+
+// ",u_w,u_x,u_y,u_z" of row i, if the sequence has motions.
+void append_motion(std::string& out, std::string_view who, const std::vector<Quaternion>& motions, std::size_t i,
+                   std::uint64_t view) {
+  if (motions.empty()) return;
+  if (std::string e = check_unit_quaternion(motions[i], "motion quaternion"); !e.empty()) fail(who, i, view, e);
+  append_quaternion(out, motions[i]);
+}
+
 }  // namespace
 
 std::string format_rotation_sequence_csv(const RotationSequence& seq) {
@@ -341,7 +442,8 @@ std::string format_rotation_sequence_csv(const RotationSequence& seq) {
                                 " orientations for " + std::to_string(seq.views.size()) +
                                 " views (expected one per view)");
   if (seq.views.empty()) throw std::invalid_argument(std::string(who) + ": no rows (the reader requires at least one)");
-  std::string out = "view,w,x,y,z\n";
+  check_motion_count(who, seq.motions.size(), seq.views.size());
+  std::string out = seq.motions.empty() ? "view,w,x,y,z\n" : "view,w,x,y,z,u_w,u_x,u_y,u_z\n";
   for (std::size_t i = 0; i < seq.size(); ++i) {
     if (std::string e = check_increasing(i == 0, i ? seq.views[i - 1] : 0, seq.views[i]); !e.empty())
       fail(who, i, seq.views[i], "view " + e);
@@ -349,6 +451,7 @@ std::string format_rotation_sequence_csv(const RotationSequence& seq) {
       fail(who, i, seq.views[i], e);
     out += std::to_string(seq.views[i]);
     append_quaternion(out, seq.orientations[i]);
+    append_motion(out, who, seq.motions, i, seq.views[i]);
     out += '\n';
   }
   return out;
@@ -364,7 +467,9 @@ std::string format_view_sequence_csv(const ViewSequence& seq) {
                                 " views and D = " + std::to_string(D) + " (expected " + std::to_string(n) + " and " +
                                 std::to_string(n * D) + ")");
   if (n == 0) throw std::invalid_argument(std::string(who) + ": no rows (the reader requires at least one)");
+  check_motion_count(who, seq.motions.size(), n);
   std::string out = join(view_columns(D));
+  if (!seq.motions.empty()) out += ",u_w,u_x,u_y,u_z";
   out += '\n';
   for (std::size_t i = 0; i < n; ++i) {
     if (std::string e = check_increasing(i == 0, i ? seq.views[i - 1] : 0, seq.views[i]); !e.empty())
@@ -383,6 +488,7 @@ std::string format_view_sequence_csv(const ViewSequence& seq) {
       append_double(out, p);
     }
     if (std::string e = check_probability_sum(sum); !e.empty()) fail(who, i, seq.views[i], e);
+    append_motion(out, who, seq.motions, i, seq.views[i]);
     out += '\n';
   }
   return out;

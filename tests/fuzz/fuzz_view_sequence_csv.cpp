@@ -34,5 +34,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
              "round trip: views, probabilities");
   for (std::size_t i = 0; i < seq.size(); ++i)
     fuzz_check(again.cameras[i].wxyz() == seq.cameras[i].wxyz(), "round trip: cameras bit for bit");
+  fuzz_check(seq.motions.empty() || seq.motions.size() == seq.size(), "motions: none or one per view");
+  fuzz_check(again.motions.size() == seq.motions.size(), "round trip: motion count");
+  for (std::size_t i = 0; i < seq.motions.size(); ++i) {
+    fuzz_check(std::abs(seq.motions[i].norm() - 1) <= kUnitNormTolerance, "unit motion");
+    fuzz_check(again.motions[i].wxyz() == seq.motions[i].wxyz(), "round trip: motions bit for bit");
+  }
   return 0;
 }

@@ -5,7 +5,13 @@
 //   view-classification sequence (paper III-B)    view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1}
 //   training view directions (object frame)       x,y,z
 //
-// The header is required and its columns are fixed, in this order. View numbers are non-negative
+// The two sequences may carry four more columns u_w,u_x,u_y,u_z, found by name anywhere in the
+// header (all four or none): u_t, the known rotation of the object between view t-1 and view t
+// (x_t = n_t o u_t o x_{t-1}, world frame; docs/formats.md). The filters ignore row 0's u, which may
+// also be left empty (four empty fields read as the identity); every other u is a unit quaternion
+// within 1e-6, returned as written. Without the columns `motions` is empty (the object is static).
+//
+// The header is required and its other columns are fixed, in this order. View numbers are non-negative
 // integers, strictly increasing (gaps allowed: a view without a detection is simply missing).
 // Quaternions are (w, x, y, z), Hamilton, unit within 1e-6; they are returned as written (the
 // measurement models normalize), so that a file written by the writers below reads back bit for bit.
@@ -37,6 +43,8 @@ namespace bmm::io {
 struct RotationSequence {
   std::vector<std::uint64_t> views;
   std::vector<Quaternion> orientations;
+  /// u_t per view (row 0's ignored), or empty: no motion columns.
+  std::vector<Quaternion> motions;
 
   std::size_t size() const { return views.size(); }
 };
@@ -48,6 +56,8 @@ struct ViewSequence {
   std::vector<std::uint64_t> views;
   std::vector<Quaternion> cameras;
   std::vector<double> probabilities;
+  /// u_t per view (row 0's ignored), or empty: no motion columns.
+  std::vector<Quaternion> motions;
 
   std::size_t size() const { return views.size(); }
   /// The D probabilities of row i.
@@ -75,7 +85,8 @@ RotationSequence read_rotation_sequence_csv(const std::filesystem::path& path, c
 ViewSequence read_view_sequence_csv(const std::filesystem::path& path, const ReadLimits& limits = {});
 std::vector<Eigen::Vector3d> read_directions_csv(const std::filesystem::path& path, const ReadLimits& limits = {});
 
-/// Header, then one line per row, numbers with 17 significant digits (exact round trip). The data are
+/// Header, then one line per row, numbers with 17 significant digits (exact round trip); the motion
+/// columns last, if `motions` is not empty (then one per view, each a unit quaternion). The data are
 /// checked against the readers' rules first (sizes, increasing views, unit quaternions, probabilities,
 /// unit directions): std::invalid_argument naming the row otherwise, so that no file is written that
 /// the readers would reject.
