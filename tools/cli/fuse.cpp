@@ -26,11 +26,13 @@
 #include "bmm/io/text.hpp"
 #include "bmm/kernels/quaternion.hpp"
 #include "bmm/kernels/random.hpp"
+#include "bmm/models/bingham.hpp"
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
 
 #include <oneapi/tbb/task_arena.h>
 
+#include <algorithm>
 #include <chrono>
 #include <memory>
 #include <new>
@@ -68,6 +70,7 @@ struct Measurements {
   std::vector<std::uint64_t> views;
   io::RotationSequence rotations;  // gaussian, symmetric
   io::ViewSequence classifications;  // views
+  std::vector<Quaternion> motions;  // u_t per view, or empty: a static object
 };
 
 Measurements read_measurements(const std::string& path, ModelKind model, FilterKind filter) {
@@ -82,6 +85,7 @@ Measurements read_measurements(const std::string& path, ModelKind model, FilterK
       throw;
     }
     m.views = m.classifications.views;
+    m.motions = m.classifications.motions;
   } else {
     try {
       m.rotations = io::parse_rotation_sequence_csv(input.text, input.source);
@@ -94,8 +98,26 @@ Measurements read_measurements(const std::string& path, ModelKind model, FilterK
       throw;
     }
     m.views = m.rotations.views;
+    m.motions = m.rotations.motions;
   }
   return m;
+}
+
+/// --truth-file: the true orientation of every view of the sequence (view,w,x,y,z; extra rows and
+/// motion columns are allowed), in the sequence's view order.
+std::vector<Quaternion> read_truths(const std::string& path, const std::vector<std::uint64_t>& views) {
+  const Input input = read_input(path);
+  const io::RotationSequence truth = io::parse_rotation_sequence_csv(input.text, input.source);
+  std::vector<Quaternion> out;
+  out.reserve(views.size());
+  for (const std::uint64_t view : views) {
+    const auto it = std::lower_bound(truth.views.begin(), truth.views.end(), view);  // increasing (the reader's rule)
+    if (it == truth.views.end() || *it != view)
+      throw std::invalid_argument("--truth-file " + input.source + ": no row for view " + std::to_string(view) +
+                                  " (expected a true orientation for every view of the sequence)");
+    out.push_back(truth.orientations[static_cast<std::size_t>(it - truth.views.begin())].normalized());
+  }
+  return out;
 }
 
 BinghamMixture measurement_mixture(const Model& model, const Measurements& m, std::size_t i) {
@@ -110,7 +132,7 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 }
 
 void run_fuse(const FuseArgs& args) {
-  check_stdin_once({args.sequence, args.directions});
+  check_stdin_once({args.sequence, args.directions, args.truth_file});
   const Setup setup = parse_setup(args);
 
   std::vector<Eigen::Vector3d> directions;
@@ -127,6 +149,12 @@ void run_fuse(const FuseArgs& args) {
                                 std::to_string(directions.size()) +
                                 " directions; expected one probability per training direction");
   }
+  const bool moving = !measurements.motions.empty();
+  if (moving && (setup.filter == FilterKind::average || setup.filter == FilterKind::histogram))
+    throw std::invalid_argument(args.sequence + " has motion columns u_w,u_x,u_y,u_z (a moving object), which --filter " +
+                                setup.filter_name + " cannot follow (use smc or mr; raw takes each measurement as it is)");
+  std::vector<Quaternion> truths;  // --truth-file
+  if (!args.truth_file.empty()) truths = read_truths(args.truth_file, measurements.views);
   // Everything is built before the header is written, so that a bad setup writes nothing.
   std::optional<Model> model;
   if (!model_free(setup.filter)) model.emplace(make_model(model_setup(setup, std::move(directions))));
@@ -144,8 +172,14 @@ void run_fuse(const FuseArgs& args) {
   // The MAP search runs on the filter's thread count too (its result does not depend on it).
   oneapi::tbb::task_arena arena(setup.threads == 0 ? oneapi::tbb::task_arena::automatic : arena_threads(setup.threads));
 
+  // The prediction x_t = n_t o u_t o x_{t-1} before each view but the first: with motion columns, or
+  // with --process-kappa alone (a random walk about a static orientation).
+  std::optional<Bingham> process_noise;
+  if (setup.process_kappa) process_noise = gaussian_noise(*setup.process_kappa);
+  const bool predicting = filter && (moving || process_noise);
+
   if (!setup.alpha_note.empty()) std::cerr << "bmm fuse: note: " << setup.alpha_note << '\n';
-  write_header(args.json, setup.truth.has_value());
+  write_header(args.json, setup.truth.has_value() || !truths.empty());
 
   const std::vector<Quaternion>& z = measurements.rotations.orientations;
   for (std::size_t i = 0; i < measurements.views.size(); ++i) {
@@ -178,13 +212,22 @@ void run_fuse(const FuseArgs& args) {
         }
         case FilterKind::smc:
         case FilterKind::mr: {
+          std::optional<double> predict_seconds;
+          if (predicting) {
+            if (i > 0) {
+              const Quaternion u = moving ? measurements.motions[i] : Quaternion{};
+              if (process_noise) filter->predict(u, *process_noise);
+              else filter->predict(u);
+            }
+            predict_seconds = seconds_since(start);
+          }
           const StepSummary summary = filter->step(measurement_mixture(*model, measurements, i));
           const auto map_start = std::chrono::steady_clock::now();
           MapEstimate map;
           arena.execute([&] { map = map_estimator.estimate(filter->posterior(), map_seed(setup.seed, view)); });
           out.q = map.mode;
           out.log_density = map.log_density;
-          out.summary = summary_json(summary, setup.filter, seconds_since(map_start));
+          out.summary = summary_json(summary, setup.filter, seconds_since(map_start), predict_seconds);
           break;
         }
       }
@@ -196,7 +239,7 @@ void run_fuse(const FuseArgs& args) {
       // Lines already written stay; the error says where the sequence stopped.
       throw std::runtime_error("view " + std::to_string(view) + ": " + e.what());
     }
-    write_estimate(view, std::move(out), setup.truth, args.json);
+    write_estimate(view, std::move(out), truths.empty() ? setup.truth : std::optional<Quaternion>(truths[i]), args.json);
   }
 }
 
@@ -210,7 +253,8 @@ void add_fuse_command(CLI::App& app, Commands& commands) {
       "fuse", "fuse a measurement sequence view by view (MAP estimate per view: CSV view,w,x,y,z on stdout)");
   cmd->add_option("sequence", args->sequence,
                   "(required) gaussian/symmetric: rotation sequence CSV view,w,x,y,z; views: view sequence CSV "
-                  "view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1}; - = stdin")
+                  "view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1}; either may add the motion u_t of a moving object "
+                  "as columns u_w,u_x,u_y,u_z (smc, mr predict with it); - = stdin")
       ->type_name("SEQUENCE.csv");
   cmd->add_option("--filter", args->filter,
                   "smc (default): sequential Monte Carlo (II.C.2); mr: multiply & reduce (II.C.1); baselines "
@@ -258,6 +302,16 @@ void add_fuse_command(CLI::App& app, Commands& commands) {
       ->type_name("K");
   cmd->add_option("--truth", args->truth, "the true orientation: adds error_deg, the angle to it in degrees")
       ->type_name("W,X,Y,Z");
+  cmd->add_option("--truth-file", args->truth_file,
+                  "the true orientation per view, CSV view,w,x,y,z (a row for every view of the sequence; a moving "
+                  "object's): adds error_deg; excludes --truth")
+      ->type_name("TRUTH.csv");
+  cmd->add_option("--process-kappa", args->process_kappa,
+                  "smc, mr: process noise of a moving object, n_t ~ Bingham K = KP (1,1,1), mode identity, < 0; "
+                  "predicts x_t = n_t o u_t o x_{t-1} before each view but the first (u_t from the sequence's "
+                  "u_w,u_x,u_y,u_z columns, the identity without them). Without it and without u columns the "
+                  "object is static")
+      ->type_name("KP");
   cmd->add_option("--seed", args->seed,
                   "smc, mr: 64-bit seed (default 0) of the SMC filter and of the MAP sampling (view v uses a seed "
                   "derived from S and v); same output on any thread count")

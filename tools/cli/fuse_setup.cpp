@@ -128,6 +128,11 @@ Setup parse_setup(const FuseArgs& args) {
   }
   if (s.filter != FilterKind::histogram)
     reject(args.grid, "--grid applies to --filter histogram only (the rotations of its grid)");
+  if (is_baseline(s.filter))
+    reject(args.process_kappa, "--process-kappa applies to --filter smc and mr only (" + with_filter +
+                                   " has no prediction step)");
+  if (!args.truth.empty() && !args.truth_file.empty())
+    throw std::invalid_argument("--truth and --truth-file exclude each other (a fixed truth, or one per view)");
   if (model_free(s.filter)) {
     s.truth = parse_truth(args.truth);
     return s;
@@ -171,6 +176,8 @@ Setup parse_setup(const FuseArgs& args) {
     if (s.grid == 0) throw std::invalid_argument("--grid: must be >= 1");
   }
   s.truth = parse_truth(args.truth);
+  if (!args.process_kappa.empty())
+    s.process_kappa = parse_concentration(args.process_kappa, "--process-kappa", kDefaultKappa);
 
   switch (s.model) {
     case ModelKind::gaussian:

@@ -33,6 +33,7 @@ struct FuseArgs {
   std::string model;
   // Empty = not given: defaults apply, and flags that do not fit the filter/model are detected.
   std::string kappa, alpha, particles, nmax, symmetry_axis, folds, directions, view_kappa, truth, threads, grid;
+  std::string process_kappa, truth_file;
   std::string seed;  // empty: 0
   bool json = false;
 };
@@ -59,6 +60,8 @@ struct Setup {
   int folds = kDefaultFolds;
   double view_kappa = kDefaultViewKappa;
   std::optional<Quaternion> truth;
+  /// --process-kappa: the isotropic process noise n_t of a moving object, K = KP (1, 1, 1).
+  std::optional<double> process_kappa;
 };
 
 /// Everything the flags say, checked before any file is read (std::invalid_argument naming the flag).

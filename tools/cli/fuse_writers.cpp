@@ -21,11 +21,13 @@ nlohmann::ordered_json stage(bool has, double seconds) { return has ? nlohmann::
 
 }  // namespace
 
-nlohmann::ordered_json summary_json(const StepSummary& s, FilterKind filter, double map_seconds) {
+nlohmann::ordered_json summary_json(const StepSummary& s, FilterKind filter, double map_seconds,
+                                    std::optional<double> predict_seconds) {
   const bool smc = filter == FilterKind::smc, mr = !smc;
   nlohmann::ordered_json j;
   j["step"] = s.step;
   j["seconds"] = s.seconds;
+  if (predict_seconds) j["predict_seconds"] = *predict_seconds;
   j["weighting_seconds"] = stage(smc, s.weighting_seconds);
   j["resampling_seconds"] = stage(smc, s.resampling_seconds);
   j["fit_seconds"] = stage(smc, s.fit_seconds);

@@ -22,8 +22,10 @@ struct ViewEstimate {
   nlohmann::ordered_json summary;
 };
 
-/// The summary of a filter step (the stage times the filter does not have are null).
-nlohmann::ordered_json summary_json(const StepSummary& s, FilterKind filter, double map_seconds);
+/// The summary of a filter step (the stage times the filter does not have are null); with
+/// `predict_seconds` (a moving object) also the time of the prediction before the step.
+nlohmann::ordered_json summary_json(const StepSummary& s, FilterKind filter, double map_seconds,
+                                    std::optional<double> predict_seconds = std::nullopt);
 // The summary of a baseline step: the same keys as the filters', those it has no counterpart for
 // null (no mixture, no thread arena: threads_requested null, threads_used 1).
 nlohmann::ordered_json baseline_summary_json(std::size_t step, double seconds, std::optional<double> map_seconds);

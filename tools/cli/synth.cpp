@@ -1,7 +1,9 @@
 // bmm synth: seeded synthetic data that mimic the paper's experiments (sec. III; the generators of
 // bmm/experiments/synthetic.hpp), written as the sequence files `bmm fuse` reads plus the ground truth.
 //
-//   valve|control|filter   DIR/sequence.csv (view,w,x,y,z), DIR/truth.json
+//   valve|control|filter   DIR/sequence.csv (view,w,x,y,z), DIR/truth.json; with --motion (a moving
+//                          object) sequence.csv adds u_w,u_x,u_y,u_z and DIR/truth.csv (view,w,x,y,z)
+//                          holds the true orientation of every view
 //   bunny|mug              DIR/directions.csv (x,y,z), DIR/seq_00.csv ... (view,cam_w,...,p_27), DIR/truth.json
 //
 // All files or none. Everything is generated and formatted in memory first; then every file is
@@ -19,6 +21,7 @@
 #include "limits.hpp"
 
 #include "bmm/io/sequence.hpp"
+#include "bmm/kernels/normalizer.hpp"
 #include "bmm/io/text.hpp"
 #include "bmm/experiments/synthetic.hpp"
 
@@ -52,6 +55,7 @@ struct SynthArgs {
   std::string views, sequences;  // empty: the paper's 20
   std::string noise;                            // III-A noise law; empty: gaussian (paper_rotation_options)
   std::string outlier_fraction, outlier_scale;  // empty: the library's defaults (0.15, 5)
+  std::string motion, step_deg, process_kappa;  // a moving object; empty: static
 };
 
 struct OutputFile {
@@ -71,6 +75,7 @@ std::vector<OutputFile> rotation_files(RotationObject object, const RotationExpe
     sequence.views.push_back(t);
     sequence.orientations.push_back(e.measurements[t]);
   }
+  sequence.motions = e.motions;  // empty for a static object
   OrderedJson truth;
   truth["object"] = std::string(object_name(object));
   truth["seed"] = o.seed;
@@ -90,19 +95,40 @@ std::vector<OutputFile> rotation_files(RotationObject object, const RotationExpe
   g["flips"] = o.flips;
   g["late_flips"] = o.late_flips;
   g["late_views"] = o.late_views;
+  const bool moving = o.motion.kind != MotionKind::none;
+  if (moving) {
+    OrderedJson m;
+    m["kind"] = o.motion.kind == MotionKind::spin ? "spin" : "tumble";
+    m["min_step_deg"] = o.motion.min_step_deg;
+    m["max_step_deg"] = o.motion.max_step_deg;
+    m["process_kappa"] = o.motion.process_kappa;
+    g["motion"] = std::move(m);
+  }
   truth["generator"] = std::move(g);
   OrderedJson measurements = OrderedJson::array();
   for (std::size_t t = 0; t < e.measurements.size(); ++t) {
     OrderedJson m;
     m["view"] = t;
-    m["error_deg"] = angular_distance_deg(e.measurements[t], e.truth);
+    if (moving) {
+      m["orientation"] = quaternion_json(e.truths[t]);
+      m["step_deg"] = angular_distance_deg(e.motions[t], Quaternion{});
+    }
+    m["error_deg"] = angular_distance_deg(e.measurements[t], moving ? e.truths[t] : e.truth);
     m["noise_deg"] = e.noise_deg[t];
     m["noise_scale"] = e.noise_scale[t];
     m["flip_deg"] = e.flip_deg[t];
     measurements.push_back(std::move(m));
   }
   truth["measurements"] = std::move(measurements);
-  return {{"sequence.csv", io::format_rotation_sequence_csv(sequence)}, {"truth.json", io::format_json(truth.dump())}};
+  std::vector<OutputFile> files = {{"sequence.csv", io::format_rotation_sequence_csv(sequence)},
+                                   {"truth.json", io::format_json(truth.dump())}};
+  if (moving) {
+    io::RotationSequence truths;
+    truths.views = sequence.views;
+    truths.orientations = e.truths;
+    files.push_back({"truth.csv", io::format_rotation_sequence_csv(truths)});
+  }
+  return files;
 }
 
 std::string sequence_file_name(std::size_t index, std::size_t count) {
@@ -250,6 +276,33 @@ std::size_t count_flag(const std::string& text, std::string_view flag, std::uint
   return static_cast<std::size_t>(n);
 }
 
+// --motion, --step-deg, --process-kappa (the last two need the first).
+MotionOptions parse_motion(const SynthArgs& args) {
+  MotionOptions m;
+  if (args.motion.empty()) {
+    for (const auto& [value, flag] : {std::pair{&args.step_deg, "--step-deg"}, std::pair{&args.process_kappa, "--process-kappa"}})
+      if (!value->empty()) throw std::invalid_argument(std::string(flag) + " applies with --motion spin|tumble only");
+    return m;
+  }
+  if (args.motion == "spin") m.kind = MotionKind::spin;
+  else if (args.motion == "tumble") m.kind = MotionKind::tumble;
+  else throw std::invalid_argument("--motion: '" + args.motion + "' is not one of spin, tumble");
+  if (!args.step_deg.empty()) {
+    const std::vector<double> a = parse_numbers(args.step_deg, 2, "--step-deg");
+    if (!(a[0] >= 0 && a[0] <= a[1] && a[1] <= 180))
+      throw std::invalid_argument("--step-deg: " + args.step_deg + " must be MIN,MAX with 0 <= MIN <= MAX <= 180 (degrees)");
+    m.min_step_deg = a[0];
+    m.max_step_deg = a[1];
+  }
+  if (!args.process_kappa.empty()) {
+    m.process_kappa = parse_numbers(args.process_kappa, 1, "--process-kappa")[0];
+    if (!(m.process_kappa < 0 && m.process_kappa >= kMinConcentration))
+      throw std::invalid_argument("--process-kappa: " + args.process_kappa + " must be in [" +
+                                  format_number(kMinConcentration) + ", 0)");
+  }
+  return m;
+}
+
 void run_synth(const SynthArgs& args) {
   require(args.object, "OBJECT (one of valve, control, filter, bunny, mug)");
   require(args.out_dir, "--out-dir DIR");
@@ -288,6 +341,7 @@ void run_synth(const SynthArgs& args) {
         throw std::invalid_argument("--outlier-scale: " + args.outlier_scale + " must be in [1, 20]");
     }
     if (!args.views.empty()) o.views = count_flag(args.views, "--views", kMaxViews);
+    o.motion = parse_motion(args);
     // The late window only places the filter's flips; without flips it just has to fit.
     if (o.flips == 0) o.late_views = std::min(o.late_views, o.views);
     if (o.flips > 0 && o.views < o.late_views + (o.flips - o.late_flips))
@@ -309,6 +363,11 @@ void run_synth(const SynthArgs& args) {
       if (!value->empty())
         throw std::invalid_argument(std::string(flag) + " applies to valve, control and filter only (" + args.object +
                                     " has view-classification outputs, not rotation noise)");
+    for (const auto& [value, flag] : {std::pair{&args.motion, "--motion"}, std::pair{&args.step_deg, "--step-deg"},
+                                      std::pair{&args.process_kappa, "--process-kappa"}})
+      if (!value->empty())
+        throw std::invalid_argument(std::string(flag) + " applies to valve, control and filter only (moving objects are "
+                                    "generated as rotation sequences)");
     const ViewObject object = args.object == "bunny" ? ViewObject::bunny : ViewObject::mug;
     ViewExperimentOptions o = paper_view_options(object);
     o.seed = seed;
@@ -363,7 +422,18 @@ void add_synth_command(CLI::App& app, Commands& commands) {
   cmd->add_option("--outlier-scale", args->outlier_scale,
                   "--noise heavy: FACTOR, the outlier views' sigma over the others', in [1, 20] (default 5)")
       ->type_name("FACTOR");
-  cmd->footer("Files (docs/formats.md): valve/control/filter: sequence.csv, truth.json; bunny/mug: directions.csv, "
+  cmd->add_option("--motion", args->motion,
+                  "valve/control/filter: a moving object, x_t = n_t o u_t o x_{t-1}: spin (about one random axis) or "
+                  "tumble (a new random axis each view); sequence.csv gets the u_w,u_x,u_y,u_z columns and truth.csv "
+                  "the true orientation of every view")
+      ->type_name("spin|tumble");
+  cmd->add_option("--step-deg", args->step_deg,
+                  "--motion: the angle of u_t, uniform in [MIN, MAX] degrees (default 5,15)")
+      ->type_name("MIN,MAX");
+  cmd->add_option("--process-kappa", args->process_kappa,
+                  "--motion: process noise n_t ~ Bingham K = KP (1,1,1), mode identity, < 0 (default: none)")
+      ->type_name("KP");
+  cmd->footer("Files (docs/formats.md): valve/control/filter: sequence.csv, truth.json (with --motion also truth.csv); bunny/mug: directions.csv, "
               "seq_00.csv ..., truth.json. All or none: the files are written to temporaries, then installed with "
               "the old ones kept aside until all are in place; on an error DIR is left as it was. A JSON summary "
               "(files, truth) goes to stdout.");

@@ -2,7 +2,9 @@
 // symmetry rotation, the outlier views of the heavy law and the tangent noise, each from its own stream.
 #include "synthetic_support.hpp"
 
+#include "bmm/kernels/normalizer.hpp"
 #include "bmm/models/measurement_models.hpp"
+#include "bmm/models/sampling.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -44,6 +46,19 @@ std::string_view object_name(RotationObject object) {
   return "?";
 }
 
+std::string MotionOptions::validate() const {
+  const std::string who = "MotionOptions: ";
+  if (kind != MotionKind::none && kind != MotionKind::spin && kind != MotionKind::tumble)
+    return who + "kind = " + std::to_string(static_cast<int>(kind)) + " is not a MotionKind (expected none, spin or tumble)";
+  if (!(min_step_deg >= 0 && min_step_deg <= max_step_deg && max_step_deg <= 180))
+    return who + "step angles [" + format_number(min_step_deg) + ", " + format_number(max_step_deg) +
+           "] deg must satisfy 0 <= min <= max <= 180";
+  if (!(process_kappa == 0 || (process_kappa < 0 && process_kappa >= kMinConcentration)))
+    return who + "process_kappa = " + format_number(process_kappa) + " must be 0 (none) or in [" +
+           format_number(kMinConcentration) + ", 0)";
+  return {};
+}
+
 std::string RotationExperimentOptions::validate() const {
   const std::string who = "RotationExperimentOptions: ";
   if (views == 0) return who + "views = 0 (expected at least 1)";
@@ -73,6 +88,7 @@ std::string RotationExperimentOptions::validate() const {
     return who + "flips - late_flips = " + std::to_string(flips - late_flips) + " do not fit in the first views - late_views = " +
            std::to_string(views - late_views) + " views";
   if (object_stream >> 32) return who + "object_stream = " + std::to_string(object_stream) + " must be < 2^32";
+  if (std::string e = motion.validate(); !e.empty()) return who + e;
   return {};
 }
 
@@ -132,6 +148,37 @@ RotationExperiment generate_rotation_experiment(const RotationExperimentOptions&
       if (rng.uniform() < options.outlier_fraction) out.noise_scale[t] = options.outlier_scale;
   }
 
+  // The moving object's path x_t = n_t o u_t o x_{t-1}.
+  const MotionOptions& motion = options.motion;
+  if (motion.kind != MotionKind::none) {
+    RandomStream rng(options.seed, streams + kMotionStream);
+    const auto axis_from = [](RandomStream& r) {
+      Eigen::Vector3d a;
+      do {
+        for (int i = 0; i < 3; ++i) a[i] = r.normal();
+      } while (!(a.norm() > 1e-6));
+      return a.normalized();
+    };
+    Eigen::Vector3d spin_axis = axis_from(rng);
+    QuaternionArray<double> noise(n > 1 ? n - 1 : 0);
+    if (motion.process_kappa != 0 && n > 1) {
+      RandomStream seed_rng(options.seed, streams + kProcessNoiseStream);
+      const auto noise_seed = static_cast<std::uint64_t>(seed_rng.uniform() * 0x1p53);
+      sample(gaussian_noise(motion.process_kappa), noise_seed, noise.mutable_view());
+    }
+    out.truths.assign(1, out.truth);
+    out.motions.assign(1, Quaternion{});
+    for (std::size_t t = 1; t < n; ++t) {
+      const Eigen::Vector3d a = motion.kind == MotionKind::tumble ? axis_from(rng) : spin_axis;
+      const double theta = motion.min_step_deg + (motion.max_step_deg - motion.min_step_deg) * rng.uniform();
+      const Quaternion u = rotation_about(a, theta * kDegree);
+      Quaternion x = u * out.truths.back();
+      if (motion.process_kappa != 0) x = noise.view()[t - 1] * x;
+      out.motions.push_back(u);
+      out.truths.push_back(positive_w(x.normalized()));
+    }
+  }
+
   RandomStream noise_rng(options.seed, streams + kNoiseStream);
   out.measurements.resize(n);
   out.noise_deg.resize(n);
@@ -141,7 +188,7 @@ RotationExperiment generate_rotation_experiment(const RotationExperimentOptions&
     for (int i = 0; i < 3; ++i) omega[i] = scale * noise_rng.normal();
     const Quaternion w = rotation_from_vector(omega);
     out.noise_deg[t] = angular_distance_deg(w, Quaternion{});
-    Quaternion z = w * out.truth;
+    Quaternion z = w * (out.truths.empty() ? out.truth : out.truths[t]);
     // s_t on the right: a rotation about the object-frame axis (paper III-A: z_t o s, cf. p_S).
     if (out.flip_deg[t] != 0) z = z * rotation_about(axis, out.flip_deg[t] * kDegree);
     out.measurements[t] = positive_w(z);

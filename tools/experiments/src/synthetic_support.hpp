@@ -19,7 +19,8 @@ constexpr double kPi = std::numbers::pi;
 constexpr double kDegree = kPi / 180;
 
 // Stream numbers of the seed (documented in the header).
-constexpr std::uint64_t kTruthStream = 0, kNoiseStream = 1, kFlipStream = 2, kOutlierStream = 3, kViewStreamBase = 1000;
+constexpr std::uint64_t kTruthStream = 0, kNoiseStream = 1, kFlipStream = 2, kOutlierStream = 3, kMotionStream = 4,
+                        kProcessNoiseStream = 5, kViewStreamBase = 1000;
 
 // Uniform on SO(3): a standard normal 4-vector, normalized (isotropic on S^3), sign fixed to w >= 0.
 inline Quaternion uniform_rotation(RandomStream& rng) {

@@ -53,6 +53,17 @@
 // So for one seed the two laws share the truth, the flips and the normals: view t's heavy noise is its
 // gaussian noise times c_t sigma_heavy / sigma_gaussian, same axis.
 //
+// Moving objects (MotionOptions; `bmm synth --motion`). The object turns between views:
+//
+//   x_0 = q,   x_t = n_t o u_t o x_{t-1}   (world frame; the model of `bmm fuse --process-kappa`),
+//
+// u_t the rotation by theta_t, uniform in [min_step_deg, max_step_deg], about a_t: for spin one axis
+// a (uniform on S^2) for the whole sequence, for tumble a new uniform axis every view. n_t is the
+// process noise, a Bingham sample with K = KP (1, 1, 1) and mode identity (bmm::sample, exact), or the
+// identity when process_kappa is 0. The measurements are those above with x_t for q: z_t = w_t o x_t o s_t.
+// Streams: + 4 the motion (the spin axis, then per view its axis for tumble and theta_t), + 5 the
+// seed of the one bmm::sample call that draws n_1..n_{views-1}.
+//
 // III-B, view classification (bunny, mug). D = 28 training directions on the half-sphere z >= 0 of
 // the object frame (training_view_directions: rings at polar angles 0, 27, 54, 81 degrees with 1, 6,
 // 9, 12 directions, odd rings turned by half a step; neighbours 26-32 degrees apart). Each of
@@ -134,6 +145,25 @@ enum class RotationNoise {
 /// views x sequences): their buffers must fit size_t (validate() rejects more).
 inline constexpr std::size_t kMaxSyntheticViews = std::size_t{1} << 40;
 
+enum class MotionKind {
+  none,    ///< a static object (the paper's experiments)
+  spin,    ///< about one fixed axis, drawn once
+  tumble,  ///< about a new axis each view
+};
+
+/// How a moving object turns between views (file comment: "Moving objects").
+struct MotionOptions {
+  MotionKind kind = MotionKind::none;
+  /// The angle theta_t of u_t is uniform in [min_step_deg, max_step_deg], 0 <= min <= max <= 180.
+  double min_step_deg = 5;
+  double max_step_deg = 15;
+  /// KP of the process noise n_t ~ Bingham(KP (1, 1, 1), I): < 0 and >= kMinConcentration, or 0 for none.
+  double process_kappa = 0;
+
+  /// Empty if valid, otherwise what is wrong.
+  std::string validate() const;
+};
+
 struct RotationExperimentOptions {
   /// Measurements z_0..z_{views-1}, at most kMaxSyntheticViews. The paper: 20.
   std::size_t views = 20;
@@ -166,6 +196,8 @@ struct RotationExperimentOptions {
   std::uint64_t seed = 0;
   /// Selects the streams of the seed (high 32 bits of the stream number), < 2^32.
   std::uint64_t object_stream = 0;
+  /// A moving object; none: static (the paper's).
+  MotionOptions motion;
 
   /// Empty if valid, otherwise what is wrong (naming the field) and what was expected.
   std::string validate() const;
@@ -184,6 +216,10 @@ struct RotationExperiment {
   std::vector<double> flip_deg;          ///< the angle of s_t about the axis, in (-180, 180]: 0 unless flipped
   std::vector<double> noise_scale;       ///< c_t: 1, or outlier_scale for an outlier view of the heavy law
   double sigma_deg = 0;                  ///< the noise scale sigma (of the views with c_t = 1)
+  /// A moving object only (empty if static): x_t, the true orientation of view t (x_0 = truth, w >= 0),
+  /// and u_t, the motion before view t (u_0 = identity).
+  std::vector<Quaternion> truths;
+  std::vector<Quaternion> motions;
 };
 
 /// Validates (std::invalid_argument with validate()'s message) and generates.
