@@ -14,6 +14,10 @@
 #         view kappa -27 for the bunny and -120 for the mug, as in the paper); fig4_*_baselines.png:
 #         the per-view mean and median over the 20 sequences of SMC and of the histogram filter with
 #         the same view model (raw and average need rotation measurements: none here).
+# Tracking: MAP error over the views of a tumbling valve (bmm synth valve --seed 1 --motion tumble,
+#         5-15 deg a view, process noise KP = -2000, heavy noise with 10% outlier views, 40 views),
+#         SMC and M+R (p_G, kappa -400, alpha (.9, .1)) with the prediction against the same filters
+#         on the file without the motion columns (static) and the raw measurement.
 # Everything is seeded: the same bmm gives the same PNGs. Needs python3 (reads the synth truth).
 set -euo pipefail
 [ $# -ge 1 ] || { echo "usage: $0 path/to/bmm [OUT_DIR]" >&2; exit 2; }
@@ -148,4 +152,21 @@ PY
     --log-y --title "Fig. 4: $object, SMC (M=$fig4_particles) vs histogram, k=$view_kappa" \
     -o "fig4_${object}_baselines.png" > "fig4_${object}_baselines.json"
 done
+# --- Tracking --------------------------------------------------------------------------------------
+d=$work/tracking
+"$bmm" synth valve --seed 1 --views 40 --motion tumble --process-kappa -2000 --noise heavy --outlier-fraction 0.1 \
+  --out-dir "$d" > /dev/null
+cut -d, -f1-5 "$d/sequence.csv" > "$d/static.csv"
+for filter in smc mr; do
+  model=(--model gaussian --kappa -400 --alpha 0.9,0.1 --filter $filter --truth-file "$d/truth.csv" --seed 1)
+  "$bmm" fuse "$d/sequence.csv" "${model[@]}" --process-kappa -2000 > "$d/${filter}.csv"
+  "$bmm" fuse "$d/static.csv" "${model[@]}" > "$d/${filter}_static.csv"
+done
+"$bmm" fuse "$d/sequence.csv" --filter raw --truth-file "$d/truth.csv" > "$d/raw.csv"
+"$bmm" plot-errors "$d/raw.csv:raw measurement" "$d/smc_static.csv:SMC, static" "$d/mr_static.csv:M+R, static" \
+  "$d/smc.csv:SMC with prediction (KP=-2000, k=-400)" "$d/mr.csv:M+R with prediction (KP=-2000, k=-400)" --log-y --legend-below \
+  --title "Tracking: a tumbling valve (synth --seed 1)" -o tracking_valve.png > tracking_valve.json
+mkdir -p tracking_valve
+for f in smc.csv mr.csv smc_static.csv mr_static.csv raw.csv truth.csv truth.json; do cp "$d/$f" tracking_valve/; done
+
 ls -l "$out"/*.png
