@@ -16,6 +16,7 @@
 #include "bmm/models/bingham.hpp"
 #include "bmm/models/mixture.hpp"
 #include "bmm/models/mixture_sampling.hpp"
+#include "bmm/models/measurement_models.hpp"
 #include "bmm/models/sampling.hpp"
 
 #include "random_stream.hpp"
@@ -215,6 +216,31 @@ void BM_Sample(benchmark::State& state) {
 BENCHMARK(BM_Sample)
     ->ArgNames({"method", "case", "threads"})
     ->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// Isotropic process noise K = k (1, 1, 1), k = -2000 (a moving object's, ~1.6 deg): the dedicated
+// sampler (sampler 1) against the general exact one (sampler 0) on the same Bingham.
+void BM_SampleIsotropic(benchmark::State& state) {
+  const bool dedicated = state.range(0) == 1;
+  const auto threads = static_cast<std::size_t>(state.range(1));
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+  const bmm::Bingham b = bmm::gaussian_noise(-2000);
+  bmm::QuaternionArray<double> out(kSamples);
+  std::uint64_t seed = 1;
+  bmm::SamplingSummary summary;
+  for (auto _ : state) {
+    summary = dedicated ? bmm::sample_isotropic(b, seed++, out.mutable_view()) : bmm::sample(b, seed++, out.mutable_view());
+    benchmark::DoNotOptimize(out.w().data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kSamples));
+  state.counters["acceptance"] = summary.acceptance_rate();
+  state.SetLabel(std::string(dedicated ? "sample_isotropic" : "sample (exact)") + " threads=" + std::to_string(threads));
+}
+BENCHMARK(BM_SampleIsotropic)
+    ->ArgNames({"sampler", "threads"})
+    ->ArgsProduct({{0, 1}, {1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -703,3 +703,101 @@ TEST_CASE("MH: the chains of a block are interleaved lane by lane, start at the 
   // About half the steps are rejected at this K (acceptance ~0.53): the identity is not vacuous.
   CHECK(repeats > n / 4);
 }
+
+// --- the isotropic sampler ---------------------------------------------------------------------------
+
+namespace {
+
+/// CDF of the angle phi = acos |m . x| in [0, pi/2] under an isotropic B(k (1, 1, 1)): density
+/// proportional to sin^2 phi exp(k sin^2 phi) (the S^3 volume element sin^2 phi dphi dOmega times the
+/// density exp(k (1 - (m . x)^2))). Simpson's rule on a uniform grid, linear interpolation between nodes.
+class IsotropicAngleCdf {
+ public:
+  explicit IsotropicAngleCdf(double k, int intervals = 40000) : h_(std::numbers::pi / 2 / intervals), cdf_(intervals + 1) {
+    const auto f = [k](double phi) { const double s = std::sin(phi); return s * s * std::exp(k * s * s); };
+    cdf_[0] = 0;
+    for (int i = 0; i < intervals; ++i) {
+      const double a = i * h_;
+      cdf_[i + 1] = cdf_[i] + h_ / 6 * (f(a) + 4 * f(a + h_ / 2) + f(a + h_));
+    }
+    for (double& c : cdf_) c /= cdf_.back();
+  }
+  double operator()(double phi) const {
+    const double t = std::clamp(phi / h_, 0.0, static_cast<double>(cdf_.size() - 1));
+    const auto i = std::min(static_cast<std::size_t>(t), cdf_.size() - 2);
+    return cdf_[i] + (t - static_cast<double>(i)) * (cdf_[i + 1] - cdf_[i]);
+  }
+
+ private:
+  double h_;
+  std::vector<double> cdf_;
+};
+
+}  // namespace
+
+TEST_CASE("sample_isotropic: the angle to the mode passes Kolmogorov-Smirnov, the scatter matches the moments") {
+  const std::size_t n = 200000;
+  for (const double k : {-2000.0, -150.0, -3.0, -0.05}) {
+    const Bingham b(Eigen::Vector3d(k, k, k), fixed_basis());
+    CAPTURE(k);
+    REQUIRE(bmm::is_isotropic(b));
+    const bmm::QuaternionArray<double> q = [&] {
+      bmm::QuaternionArray<double> a(n);
+      const bmm::SamplingSummary summary = bmm::sample_isotropic(b, 11, a.mutable_view());
+      CHECK(summary.samples == n);
+      CHECK(summary.accepted == n);
+      CHECK(summary.proposals >= n);
+      if (k <= -1000) CHECK(summary.acceptance_rate() > 0.98);
+      return a;
+    }();
+    const Eigen::Vector4d mode = b.mode();
+    const IsotropicAngleCdf cdf(k);
+    std::vector<double> phi(n);
+    Eigen::Matrix4d sum = Eigen::Matrix4d::Zero(), sum_sq = Eigen::Matrix4d::Zero();
+    double worst_norm = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector4d x = q[i].wxyz();
+      worst_norm = std::max(worst_norm, std::abs(x.norm() - 1));
+      phi[i] = std::acos(std::min(1.0, std::abs(mode.dot(x))));
+      const Eigen::Matrix4d xx = x * x.transpose();
+      sum += xx;
+      sum_sq += xx.cwiseProduct(xx);
+    }
+    CHECK(worst_norm < 1e-14);
+    std::sort(phi.begin(), phi.end());
+    double d = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double F = cdf(phi[i]);
+      d = std::max({d, F - static_cast<double>(i) / n, static_cast<double>(i + 1) / n - F});
+    }
+    CHECK(std::sqrt(static_cast<double>(n)) * d < kKsCritical);
+    // The scatter E[x x^T] = V diag(m) V^T, the moments from the normalizer's derivatives.
+    const Eigen::Matrix4d expected = b.scatter();
+    for (int i = 0; i < 4; ++i)
+      for (int j = i; j < 4; ++j) {
+        const double mean = sum(i, j) / n;
+        const double se = std::sqrt(std::max(0.0, sum_sq(i, j) / n - mean * mean) / n);
+        CAPTURE(i);
+        CAPTURE(j);
+        CHECK(std::abs(mean - expected(i, j)) <= kSigmas * se + 1e-15);
+      }
+  }
+}
+
+TEST_CASE("sample_isotropic: bit-identical on 1 and 2 threads, a prefix per block, and refuses a non-isotropic K") {
+  const Bingham b(Eigen::Vector3d(-2000, -2000, -2000), fixed_basis());
+  bmm::QuaternionArray<double> one(20000), two(20000), shorter(4096 + 100);
+  tbb::task_arena arena1(1), arena2(2);
+  arena1.execute([&] { bmm::sample_isotropic(b, 5, one.mutable_view()); });
+  arena2.execute([&] { bmm::sample_isotropic(b, 5, two.mutable_view()); });
+  bmm::sample_isotropic(b, 5, shorter.mutable_view());
+  bool same = true, prefix = true;
+  for (std::size_t i = 0; i < one.size(); ++i) same = same && one[i].wxyz() == two[i].wxyz();
+  for (std::size_t i = 0; i < 4096; ++i) prefix = prefix && one[i].wxyz() == shorter[i].wxyz();
+  CHECK(same);
+  CHECK(prefix);
+  CHECK_THROWS_WITH_AS(bmm::sample_isotropic(make_bingham(-10, -2, -1), 1, one.mutable_view()),
+                       doctest::Contains("not isotropic"), std::invalid_argument);
+  CHECK_THROWS_AS(bmm::sample_isotropic(Bingham::uniform(), 1, one.mutable_view()), std::invalid_argument);
+  CHECK(!bmm::is_isotropic(Bingham::uniform()));
+}

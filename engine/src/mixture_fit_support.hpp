@@ -130,7 +130,6 @@ inline QuadraticFormCoefficients<double> coefficients_of(const Bingham& b, doubl
   return c;
 }
 
-
 // ---------------------------------------------------------------------------------------------
 // Input validation, once per fit (the passes below trust their input).
 

@@ -10,6 +10,7 @@
 #include <atomic>
 #include <bit>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 
 namespace bmm {
@@ -314,6 +315,98 @@ BlockCounts exact_block(const ExactSetup& s, std::array<Rng, R>& rng,
   return {proposals, static_cast<std::uint64_t>(n)};
 }
 
+// --- isotropic Bingham, K = k (1, 1, 1): a dedicated exact sampler -----------------------------------
+//
+// The density depends on x only through s = 1 - (m . x)^2 (m the mode): B(x) ∝ exp(-lambda s),
+// lambda = -k > 0. Sampled as x = m o r, r = (sqrt(1 - s), sqrt(s) n) with n uniform on S^2 and s
+// from its density on [0, 1] (w.r.t. ds and n; uniform x on S^3 has s ~ Beta(3/2, 1/2)):
+//   t(s) = s^1/2 (1 - s)^-1/2 e^{-lambda s}.
+// Envelope E = E_A + E_B >= t, a two-piece mixture proposal:
+//   E_A(s) = M s^1/2 e^{-lambda s} on [0, inf), M = (1 - s0)^-1/2  (covers t on [0, s0]),
+//            i.e. s ~ Gamma(3/2, lambda), mass M Gamma(3/2) lambda^-3/2;
+//   E_B(s) = e^{-lambda s0} s^1/2 (1 - s)^-1/2 on [0, 1]  (covers t on (s0, 1]),
+//            i.e. r uniform on S^3, mass e^{-lambda s0} B(3/2, 1/2) = e^{-lambda s0} pi / 2;
+// and a candidate is accepted with probability t / E = 1 / (M sqrt(1 - s) + e^{lambda (s - s0)}) (0 for
+// s > 1). s0 minimizes the total mass (acceptance ~0.99 for lambda >= 1000). Piece A's Gamma(3/2)
+// is Gamma(2) Beta(3/2, 1/2) (beta-gamma algebra): lambda s = G (1 - y_w^2), G = -log(U_a U_b) and y
+// uniform on S^3, whose vector part then has the direction n; so sqrt(s) n = sqrt(G / lambda) y_vec.
+// Piece B takes r = y itself (w >= 0). Each candidate draws y (rho, u1, u2), U_a, U_b, the piece U_p
+// and U, in that order, in every lane.
+struct IsotropicSetup {
+  Eigen::Vector4d mode;
+  double lambda = 0;
+  double s0 = 0;
+  double m = 1;              // (1 - s0)^-1/2
+  double gamma_share = 1;    // mass_A / (mass_A + mass_B)
+};
+
+IsotropicSetup isotropic_setup(const Bingham& b) {
+  IsotropicSetup s;
+  s.mode = b.mode();
+  s.lambda = -b.kappa()[0];
+  const double mass_gamma = std::sqrt(std::numbers::pi) / 2 * std::pow(s.lambda, -1.5);  // Gamma(3/2) lambda^-3/2
+  const double mass_uniform = std::numbers::pi / 2;                                      // B(3/2, 1/2)
+  // d/ds0 [mass_gamma (1 - s0)^-1/2 + mass_uniform e^{-lambda s0}] = 0, by fixed-point iteration
+  // (the (1 - s0)^3/2 factor changes slowly); s0 = 0 if the minimum is at the boundary.
+  double s0 = 0;
+  for (int i = 0; i < 50; ++i) {
+    const double argument = 2 * s.lambda * mass_uniform * std::pow(1 - s0, 1.5) / mass_gamma;
+    const double next = argument > 1 ? std::min(0.5, std::log(argument) / s.lambda) : 0.0;
+    if (next == s0) break;
+    s0 = next;
+  }
+  s.s0 = s0;
+  s.m = 1 / std::sqrt(1 - s0);
+  const double mass_a = s.m * mass_gamma, mass_b = std::exp(-s.lambda * s0) * mass_uniform;
+  s.gamma_share = mass_a / (mass_a + mass_b);
+  return s;
+}
+
+BlockCounts isotropic_block(const IsotropicSetup& s, std::array<Rng, R>& rng, const MutableQuaternionSpan<double>& out) {
+  const std::size_t n = out.size();
+  const D lambda(s.lambda), inv_lambda(1 / s.lambda), s0(s.s0), m(s.m), share(s.gamma_share), one(1.0), zero(0.0);
+  const std::array<D, 4> mode = {D(s.mode[0]), D(s.mode[1]), D(s.mode[2]), D(s.mode[3])};
+  std::size_t filled = 0;
+  std::uint64_t proposals = 0;
+  while (filled < n) {
+    for (std::size_t r = 0; r < R && filled < n; ++r) {
+      const simd::Sphere3Point<Arch> y = simd::sphere3(rng[r]);
+      const D ua = simd::uniform(rng[r]), ub = simd::uniform(rng[r]);
+      const D up = simd::uniform(rng[r]), u = simd::uniform(rng[r]);
+      const D a = xsimd::sqrt(y.rho), c = xsimd::sqrt(y.one_minus_rho);
+      const D yw = xsimd::abs(a * y.cos1);
+      const std::array<D, 3> yv = {a * y.sin1, c * y.cos2, c * y.sin2};
+      const D one_minus_yw2 = xsimd::fma(y.rho * y.sin1, y.sin1, y.one_minus_rho);  // 1 - y_w^2
+      const D g = -xsimd::log(ua * ub);                                               // Gamma(2)
+      const auto gamma_piece = up < share;
+      const D s_gamma = g * one_minus_yw2 * inv_lambda;
+      const D sv = xsimd::select(gamma_piece, s_gamma, one_minus_yw2);
+      const D scale = xsimd::select(gamma_piece, xsimd::sqrt(g * inv_lambda), one);
+      const D rw = xsimd::select(gamma_piece, xsimd::sqrt(xsimd::max(one - sv, zero)), yw);
+      const D bound = xsimd::fma(m, xsimd::sqrt(xsimd::max(one - sv, zero)), xsimd::exp(lambda * (sv - s0)));
+      const auto accept = (sv <= one) & (u * bound < one);
+      // x = m o r, r = (rw, scale * yv): the Hamilton product with the mode on the left.
+      const D r1 = scale * yv[0], r2 = scale * yv[1], r3 = scale * yv[2];
+      const std::array<D, 4> x = {
+          xsimd::fma(mode[0], rw, -xsimd::fma(mode[1], r1, xsimd::fma(mode[2], r2, mode[3] * r3))),
+          xsimd::fma(mode[0], r1, xsimd::fma(mode[1], rw, xsimd::fms(mode[2], r3, mode[3] * r2))),
+          xsimd::fma(mode[0], r2, xsimd::fma(mode[2], rw, xsimd::fms(mode[3], r1, mode[1] * r3))),
+          xsimd::fma(mode[0], r3, xsimd::fma(mode[3], rw, xsimd::fms(mode[1], r2, mode[2] * r1)))};
+      std::uint32_t lanes = simd::lane_bits<Arch>(accept);
+      const auto count = static_cast<std::size_t>(std::popcount(lanes));
+      std::size_t used = W;
+      if (count >= n - filled) {
+        lanes = first_set_bits(lanes, n - filled);
+        used = static_cast<std::size_t>(std::bit_width(lanes));
+      }
+      store_lanes(x, lanes, out, filled);
+      filled += static_cast<std::size_t>(std::popcount(lanes));
+      proposals += used;
+    }
+  }
+  return {proposals, static_cast<std::uint64_t>(n)};
+}
+
 template <class Setup, class BlockFunction>
 SamplingSummary run_blocks(const Setup& setup, std::uint64_t seed,
                            const MutableQuaternionSpan<double>& out, const SamplingOptions& options,
@@ -353,8 +446,10 @@ SamplingSummary run_blocks(const Setup& setup, std::uint64_t seed,
 
 }  // namespace
 
-SamplingSummary sample(const Bingham& b, std::uint64_t seed, MutableQuaternionSpan<double> out,
-                       const SamplingOptions& options) {
+namespace {
+
+// The checks of every sampling call (std::invalid_argument naming the problem).
+void check_sampling_call(const MutableQuaternionSpan<double>& out, const SamplingOptions& options) {
   if (const std::string error = options.validate(); !error.empty())
     throw std::invalid_argument(error);
   if (out.x.size() != out.w.size() || out.y.size() != out.w.size() ||
@@ -368,6 +463,13 @@ SamplingSummary sample(const Bingham& b, std::uint64_t seed, MutableQuaternionSp
     throw std::invalid_argument("sample: blocks first_stream + b = " + std::to_string(options.first_stream) +
                                 " + [0, " + std::to_string(n_blocks) +
                                 ") exceed 2^60, the block numbers with distinct PCG streams");
+}
+
+}  // namespace
+
+SamplingSummary sample(const Bingham& b, std::uint64_t seed, MutableQuaternionSpan<double> out,
+                       const SamplingOptions& options) {
+  check_sampling_call(out, options);
   if (options.method == SamplingMethod::metropolis_hastings) {
     return run_blocks(metropolis_setup(b), seed, out, options,
                       [&options](const MetropolisSetup& s, std::array<Rng, R>& rng,
@@ -379,6 +481,23 @@ SamplingSummary sample(const Bingham& b, std::uint64_t seed, MutableQuaternionSp
                     [](const ExactSetup& s, std::array<Rng, R>& rng,
                        const MutableQuaternionSpan<double>& block_out) {
                       return exact_block(s, rng, block_out);
+                    });
+}
+
+bool is_isotropic(const Bingham& b) { return b.kappa()[0] == b.kappa()[2] && b.kappa()[0] < 0; }
+
+SamplingSummary sample_isotropic(const Bingham& b, std::uint64_t seed, MutableQuaternionSpan<double> out,
+                                 const SamplingOptions& options) {
+  if (!is_isotropic(b))
+    throw std::invalid_argument("sample_isotropic: K = (" + std::to_string(b.kappa()[0]) + ", " +
+                                std::to_string(b.kappa()[1]) + ", " + std::to_string(b.kappa()[2]) +
+                                ") is not isotropic (expected k1 = k2 = k3 < 0)");
+  check_sampling_call(out, options);
+  SamplingOptions o = options;
+  o.method = SamplingMethod::exact;
+  return run_blocks(isotropic_setup(b), seed, out, o,
+                    [](const IsotropicSetup& s, std::array<Rng, R>& rng, const MutableQuaternionSpan<double>& block_out) {
+                      return isotropic_block(s, rng, block_out);
                     });
 }
 

@@ -105,6 +105,18 @@ struct SamplingSummary {
 SamplingSummary sample(const Bingham& b, std::uint64_t seed, MutableQuaternionSpan<double> out,
                        const SamplingOptions& options = {});
 
+/// k1 = k2 = k3 < 0: the density depends on x only through (mode . x)^2.
+bool is_isotropic(const Bingham& b);
+
+/// Exact i.i.d. samples of an isotropic Bingham (K = k (1, 1, 1), k < 0; any V), the common process
+/// noise of a moving object, by the dedicated sampler of sampling.cpp: x = m o r with the angle part
+/// of r from a Gamma(3/2) / uniform-on-S^3 mixture envelope, acceptance ~0.99 at k <= -1000 (the
+/// general exact sampler's tends to 0.447). Same block and stream rules as `sample` (its own draws:
+/// the samples differ from `sample`'s for the same seed); options.method is not used. Throws
+/// std::invalid_argument if `b` is not isotropic, and as `sample` does. No heap allocation.
+SamplingSummary sample_isotropic(const Bingham& b, std::uint64_t seed, MutableQuaternionSpan<double> out,
+                                 const SamplingOptions& options = {});
+
 /// Convenience: n samples in a new array.
 QuaternionArray<double> sample(const Bingham& b, std::size_t n, std::uint64_t seed,
                                const SamplingOptions& options = {});
