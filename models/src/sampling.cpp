@@ -112,6 +112,22 @@ void store_lanes(const std::array<D, 4>& q, std::uint32_t lanes, const MutableQu
   }
 }
 
+/// A rejection round: appends the accepted lanes of `x` at out[filled ...] and counts the round's
+/// candidates. If the block completes here only the first out.size() - filled accepted lanes are
+/// kept, and the candidates are counted up to the last of them.
+void keep_accepted(const std::array<D, 4>& x, const xsimd::batch_bool<double, Arch>& accept,
+                   const MutableQuaternionSpan<double>& out, std::size_t& filled, std::uint64_t& proposals) {
+  std::uint32_t lanes = simd::lane_bits<Arch>(accept);
+  std::size_t used = W;
+  if (static_cast<std::size_t>(std::popcount(lanes)) >= out.size() - filled) {
+    lanes = first_set_bits(lanes, out.size() - filled);
+    used = static_cast<std::size_t>(std::bit_width(lanes));
+  }
+  store_lanes(x, lanes, out, filled);
+  filled += static_cast<std::size_t>(std::popcount(lanes));
+  proposals += used;
+}
+
 // --- Glover's independence Metropolis-Hastings -------------------------------------------------
 //
 // In the eigenbasis the proposal is c' = y / |y|, y_i = sqrt(m_i) w_i with w uniform on S^3 (the
@@ -298,18 +314,7 @@ BlockCounts exact_block(const ExactSetup& s, std::array<Rng, R>& rng,
       const D a = xsimd::sqrt(w.rho * inv_y2), c = xsimd::sqrt(w.one_minus_rho * inv_y2);
       const std::array<D, 4> x = {sd[0] * w.cos1 * a, sd[1] * w.sin1 * a, sd[2] * w.cos2 * c,
                                   sd[3] * w.sin2 * c};
-      std::uint32_t lanes = simd::lane_bits<Arch>(accept);
-      const auto count = static_cast<std::size_t>(std::popcount(lanes));
-      std::size_t used = W;
-      if (count >= n - filled) {
-        // The block completes here: keep the first n - filled accepted lanes, and count the
-        // candidates up to the last of them.
-        lanes = first_set_bits(lanes, n - filled);
-        used = static_cast<std::size_t>(std::bit_width(lanes));
-      }
-      store_lanes(rotate(x), lanes, out, filled);
-      filled += static_cast<std::size_t>(std::popcount(lanes));
-      proposals += used;
+      keep_accepted(rotate(x), accept, out, filled, proposals);
     }
   }
   return {proposals, static_cast<std::uint64_t>(n)};
@@ -392,16 +397,7 @@ BlockCounts isotropic_block(const IsotropicSetup& s, std::array<Rng, R>& rng, co
           xsimd::fma(mode[0], r1, xsimd::fma(mode[1], rw, xsimd::fms(mode[2], r3, mode[3] * r2))),
           xsimd::fma(mode[0], r2, xsimd::fma(mode[2], rw, xsimd::fms(mode[3], r1, mode[1] * r3))),
           xsimd::fma(mode[0], r3, xsimd::fma(mode[3], rw, xsimd::fms(mode[1], r2, mode[2] * r1)))};
-      std::uint32_t lanes = simd::lane_bits<Arch>(accept);
-      const auto count = static_cast<std::size_t>(std::popcount(lanes));
-      std::size_t used = W;
-      if (count >= n - filled) {
-        lanes = first_set_bits(lanes, n - filled);
-        used = static_cast<std::size_t>(std::bit_width(lanes));
-      }
-      store_lanes(x, lanes, out, filled);
-      filled += static_cast<std::size_t>(std::popcount(lanes));
-      proposals += used;
+      keep_accepted(x, accept, out, filled, proposals);
     }
   }
   return {proposals, static_cast<std::uint64_t>(n)};
