@@ -89,7 +89,7 @@ void SmcFilter::predict(const Quaternion& u, const Bingham& noise) {
   const std::uint64_t seed = filter_detail::prediction_seed(options_.seed, steps_, predictions_);
   // One sampling block per task, composed while it is in cache: block b draws from block number b
   // of the seed, exactly as one sampling call over all particles would.
-  const bool isotropic = is_isotropic(noise);
+  const bool isotropic = is_isotropic(noise) && noise.kappa()[0] <= kIsotropicSamplerMaxKappa;
   SamplingOptions noise_sampling;
   const std::size_t block = noise_sampling.block_size;
   const std::size_t blocks = (options_.particles + block - 1) / block;
@@ -100,7 +100,7 @@ void SmcFilter::predict(const Quaternion& u, const Bingham& noise) {
       const QuaternionSpan<double> drawn = next_particles_.view().subspan(begin, count);
       SamplingOptions o = noise_sampling;
       o.first_stream = b;
-      if (isotropic) sample_isotropic(noise, seed, next, o);  // the common process noise, ~2x faster
+      if (isotropic) sample_isotropic(noise, seed, next, o);  // the common process noise
       else sample(noise, seed, next, o);
       multiply<double>(drawn, t, next);                                         // n o u
       multiply<double>(drawn, particles_.view().subspan(begin, count), next);  // (n o u) o x

@@ -332,7 +332,8 @@ BlockCounts exact_block(const ExactSetup& s, std::array<Rng, R>& rng,
 //   E_B(s) = e^{-lambda s0} s^1/2 (1 - s)^-1/2 on [0, 1]  (covers t on (s0, 1]),
 //            i.e. r uniform on S^3, mass e^{-lambda s0} B(3/2, 1/2) = e^{-lambda s0} pi / 2;
 // and a candidate is accepted with probability t / E = 1 / (M sqrt(1 - s) + e^{lambda (s - s0)}) (0 for
-// s > 1). s0 minimizes the total mass (acceptance ~0.99 for lambda >= 1000). Piece A's Gamma(3/2)
+// s > 1). s0 minimizes the total mass (acceptance ~0.99 for lambda >= 1000); where the uniform piece
+// alone (M = 0, s0 = 0: accepted with e^{-lambda s}) has less mass, it is used alone (small lambda). Piece A's Gamma(3/2)
 // is Gamma(2) Beta(3/2, 1/2) (beta-gamma algebra): lambda s = G (1 - y_w^2), G = -log(U_a U_b) and y
 // uniform on S^3, whose vector part then has the direction n; so sqrt(s) n = sqrt(G / lambda) y_vec.
 // Piece B takes r = y itself (w >= 0). Each candidate draws y (rho, u1, u2), U_a, U_b, the piece U_p
@@ -351,19 +352,40 @@ IsotropicSetup isotropic_setup(const Bingham& b) {
   s.lambda = -b.kappa()[0];
   const double mass_gamma = std::sqrt(std::numbers::pi) / 2 * std::pow(s.lambda, -1.5);  // Gamma(3/2) lambda^-3/2
   const double mass_uniform = std::numbers::pi / 2;                                      // B(3/2, 1/2)
-  // d/ds0 [mass_gamma (1 - s0)^-1/2 + mass_uniform e^{-lambda s0}] = 0, by fixed-point iteration
-  // (the (1 - s0)^3/2 factor changes slowly); s0 = 0 if the minimum is at the boundary.
+  // The envelope's mass f(s0) = mass_gamma (1 - s0)^-1/2 + mass_uniform e^{-lambda s0} is convex in
+  // s0; its minimum solves e^{-lambda s0} = mass_gamma (1 - s0)^-3/2 / (2 lambda mass_uniform). For
+  // large lambda, s0 ~ log(lambda) / lambda and the fixed-point iteration below converges in a few
+  // steps; otherwise the derivative's root is bisected on [0, 0.99].
+  const auto slope = [&](double x) {
+    return 0.5 * mass_gamma * std::pow(1 - x, -1.5) - s.lambda * mass_uniform * std::exp(-s.lambda * x);
+  };
   double s0 = 0;
-  for (int i = 0; i < 50; ++i) {
-    const double argument = 2 * s.lambda * mass_uniform * std::pow(1 - s0, 1.5) / mass_gamma;
-    const double next = argument > 1 ? std::min(0.5, std::log(argument) / s.lambda) : 0.0;
-    if (next == s0) break;
-    s0 = next;
+  if (slope(0) < 0) {
+    if (s.lambda >= 50) {
+      for (int i = 0; i < 20; ++i) {
+        const double next = std::log(2 * s.lambda * mass_uniform * std::pow(1 - s0, 1.5) / mass_gamma) / s.lambda;
+        if (next == s0) break;
+        s0 = next;
+      }
+    } else {
+      double lo = 0, hi = 0.99;
+      if (slope(hi) < 0) lo = hi;
+      for (int i = 0; i < 40 && lo < hi; ++i) (slope(0.5 * (lo + hi)) < 0 ? lo : hi) = 0.5 * (lo + hi);
+      s0 = lo;
+    }
   }
-  s.s0 = s0;
-  s.m = 1 / std::sqrt(1 - s0);
-  const double mass_a = s.m * mass_gamma, mass_b = std::exp(-s.lambda * s0) * mass_uniform;
-  s.gamma_share = mass_a / (mass_a + mass_b);
+  const double m = 1 / std::sqrt(1 - s0);
+  const double mass_a = m * mass_gamma, mass_b = std::exp(-s.lambda * s0) * mass_uniform;
+  if (mass_a + mass_b < mass_uniform) {
+    s.s0 = s0;
+    s.m = m;
+    s.gamma_share = mass_a / (mass_a + mass_b);
+  } else {
+    // The uniform piece alone (s0 = 0 covers all of t; accepted with e^{-lambda s}) has less mass.
+    s.s0 = 0;
+    s.m = 0;
+    s.gamma_share = 0;
+  }
   return s;
 }
 

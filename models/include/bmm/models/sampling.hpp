@@ -108,6 +108,11 @@ SamplingSummary sample(const Bingham& b, std::uint64_t seed, MutableQuaternionSp
 /// k1 = k2 = k3 < 0: the density depends on x only through (mode . x)^2.
 bool is_isotropic(const Bingham& b);
 
+/// sample_isotropic pays off for k at or below this: there its acceptance (0.89 at -50, 0.99 at
+/// -1000) outweighs its costlier candidates; nearer 0 the general exact sampler accepts more
+/// (0.98 at -1) and is faster (bench_sampling BM_SampleIsotropic, bench/README.md).
+inline constexpr double kIsotropicSamplerMaxKappa = -30;
+
 /// Exact i.i.d. samples of an isotropic Bingham (K = k (1, 1, 1), k < 0; any V), the common process
 /// noise of a moving object, by the dedicated sampler of sampling.cpp: x = m o r with the angle part
 /// of r from a Gamma(3/2) / uniform-on-S^3 mixture envelope, acceptance ~0.99 at k <= -1000 (the
