@@ -424,15 +424,15 @@ TEST_CASE("bad options and measurements throw std::invalid_argument naming the p
   contains(message([&] { SymmetricMeasurementModel m(s); }), "alpha has 2 weights; expected 5");
   s.alpha = {0.45, 0.15, 0.15, 0.15, 0.1};
   s.symmetry_group = {};
-  contains(message([&] { SymmetricMeasurementModel m(s); }), "symmetry_group is empty");
+  contains(message([&] { SymmetricMeasurementModel m(s); }), "symmetry_group: the group is empty");
   s.symmetry_group = {Quaternion{1, 0, 0, 0}, Quaternion{0, 0, 0, 1.1}};
   s.alpha = {0.45, 0.45, 0.1};
-  contains(message([&] { SymmetricMeasurementModel m(s); }), "symmetry_group[1] = (0, 0, 0, 1.1) has norm 1.1");
+  contains(message([&] { SymmetricMeasurementModel m(s); }), "symmetry_group: element [1] = (0, 0, 0, 1.1) has norm 1.1");
   s.symmetry_group = {Quaternion{1, 0, 0, 0}, Quaternion{-1, 0, 0, 0}};
   contains(message([&] { SymmetricMeasurementModel m(s); }), "[0] and [1] are the same rotation");
   const double c = std::sqrt(0.5);
   s.symmetry_group = {Quaternion{1, 0, 0, 0}, Quaternion{c, 0, 0, c}};  // 0 and +90 only
-  contains(message([&] { SymmetricMeasurementModel m(s); }), "not a group: [1] o [1]");
+  contains(message([&] { SymmetricMeasurementModel m(s); }), "not closed under the product: [1] o [1]");
   s.symmetry_group = {Quaternion{1, 0, 0, 0}, Quaternion{0, 0, 0, 1}};  // 0 and 180: a group
   CHECK(s.IsValid());
   s.kappa = 5;

@@ -19,6 +19,7 @@ namespace {
 constexpr std::array<std::string_view, 5> kRotationColumns = {"view", "w", "x", "y", "z"};
 constexpr std::array<std::string_view, 5> kViewColumns = {"view", "cam_w", "cam_x", "cam_y", "cam_z"};
 constexpr std::array<std::string_view, 3> kDirectionColumns = {"x", "y", "z"};
+constexpr std::array<std::string_view, 4> kQuaternionColumns = {"w", "x", "y", "z"};
 constexpr std::array<std::string_view, 4> kMotionColumns = {"u_w", "u_x", "u_y", "u_z"};
 
 std::string format_double(double v) { return detail::format_number(v, 10); }
@@ -383,6 +384,25 @@ std::vector<Eigen::Vector3d> parse_directions_csv(std::string_view text, std::st
   }
   csv.no_rows_check();
   return directions;
+}
+
+std::vector<Quaternion> parse_rotations_csv(std::string_view text, std::string_view source, const ReadLimits& limits) {
+  const std::vector<std::string> names(kQuaternionColumns.begin(), kQuaternionColumns.end());
+  CsvReader csv(text, source, join(names), limits);
+  csv.expect_header(names);
+  std::vector<Quaternion> rotations;
+  while (csv.next_row(names)) {
+    const Quaternion q{csv.number(0, names[0]), csv.number(1, names[1]), csv.number(2, names[2]), csv.number(3, names[3])};
+    if (const std::string e = check_unit_quaternion(q, "quaternion (w, x, y, z)"); !e.empty())
+      throw Error(csv.at() + columns(names, 0, 4) + ": " + e);
+    rotations.push_back(q);
+  }
+  csv.no_rows_check();
+  return rotations;
+}
+
+std::vector<Quaternion> read_rotations_csv(const std::filesystem::path& path, const ReadLimits& limits) {
+  return parse_rotations_csv(read_text_file(path, limits), path.string(), limits);
 }
 
 RotationSequence read_rotation_sequence_csv(const std::filesystem::path& path, const ReadLimits& limits) {

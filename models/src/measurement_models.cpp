@@ -1,8 +1,10 @@
 #include "bmm/models/measurement_models.hpp"
 
 #include "bmm/kernels/normalizer.hpp"
+#include "bmm/models/motion.hpp"
 #include "checks.hpp"
 
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -16,10 +18,6 @@ using models_detail::check_concentration;
 using models_detail::checked_unit;
 using models_detail::format_number;
 using models_detail::format_quaternion;
-
-// Two symmetry elements are one rotation when they are this close (degrees). Typed six-decimal
-// quaternions are ~1e-4 degrees off; distinct elements of any practical group are far apart.
-constexpr double kSameRotationDeg = 1e-3;
 
 // "" or what is wrong with weights that must be finite, >= 0 and sum to 1.
 std::string check_weights(std::span<const double> alpha, std::string_view name) {
@@ -115,57 +113,34 @@ void GaussianMeasurementModel::measurement_mixture(const Quaternion& z, BinghamM
 
 // --- p_S ---------------------------------------------------------------------------------------------
 
-std::vector<Quaternion> rotation_group(const Eigen::Vector3d& axis, int folds) {
-  if (folds < 1) throw std::invalid_argument("rotation_group: folds = " + std::to_string(folds) + " must be >= 1");
-  if (!is_direction(axis))
-    throw std::invalid_argument("rotation_group: the axis (" + format_number(axis.x()) + ", " + format_number(axis.y()) +
-                                ", " + format_number(axis.z()) + ") must be finite and non-zero");
-  const Eigen::Vector3d a = safe_normalized(axis);  // no overflow for huge components
-  const auto element = [&](int k) {  // rotation by 2 pi k / n, k in (-n/2, n/2]
-    if (2 * k == folds) return Quaternion{0, a.x(), a.y(), a.z()};  // exactly 180 degrees
-    const double half = std::numbers::pi * k / folds;
-    const double s = std::sin(half);
-    return Quaternion{std::cos(half), s * a.x(), s * a.y(), s * a.z()};
-  };
-  std::vector<Quaternion> group{Quaternion{}};
-  for (int k = 1; 2 * k <= folds; ++k) {
-    group.push_back(element(k));
-    if (2 * k != folds) group.push_back(element(-k));
-  }
-  return group;
-}
-
 std::string SymmetricModelOptions::validate() const {
   const std::string who = "SymmetricModelOptions: ";
   if (std::string e = check_concentration(kappa, "kappa"); !e.empty()) return who + e;
-  if (symmetry_group.empty()) return who + "symmetry_group is empty (expected at least the identity)";
-  std::vector<Quaternion> g;
-  for (std::size_t i = 0; i < symmetry_group.size(); ++i) {
-    if (!is_unit(symmetry_group[i]))
-      return who + "symmetry_group[" + std::to_string(i) + "] = " + format_quaternion(symmetry_group[i]) +
-             " has norm " + format_number(symmetry_group[i].norm()) + "; expected a unit quaternion (within " +
-             format_number(kUnitNormTolerance) + ")";
-    g.push_back(symmetry_group[i].normalized());
+  if (std::string e = check_symmetry_group(symmetry_group); !e.empty())
+    return who + "symmetry_group: " + e + " (expected a rotation group, identity first, e.g. symmetry_group(\"D2\", a, b))";
+  const std::size_t order = symmetry_group.size();
+  if (continuous_axis) {
+    if (!is_direction(*continuous_axis))
+      return who + "continuous_axis (" + format_number(continuous_axis->x()) + ", " + format_number(continuous_axis->y()) +
+             ", " + format_number(continuous_axis->z()) + ") must be finite and non-zero";
+    const Eigen::Vector3d a = safe_normalized(*continuous_axis);
+    // Angle tolerance of the group comparison, as a cosine.
+    const double tol = 1 - std::cos(kSymmetryToleranceDeg * std::numbers::pi / 180);
+    for (std::size_t i = 0; i < order; ++i) {
+      const Quaternion s = symmetry_group[i].normalized();
+      if (!(1 - std::abs(s.rotate(a).dot(a)) <= tol))
+        return who + "symmetry_group[" + std::to_string(i) + "] = " + format_quaternion(symmetry_group[i]) +
+               " does not turn continuous_axis onto itself or its opposite (expected the rotations that keep the "
+               "axis: the identity and at most one half turn about a perpendicular axis)";
+      for (std::size_t j = 0; j < i; ++j)
+        if (const Quaternion d = symmetry_group[j].normalized().conjugate() * s; 1 - d.rotate(a).dot(a) <= tol)
+          return who + "symmetry_group[" + std::to_string(j) + "] and [" + std::to_string(i) +
+                 "] differ by a rotation about continuous_axis (the continuous symmetry already holds it: expected "
+                 "one element per coset)";
+    }
   }
-  const auto find = [&](const Quaternion& q) {
-    for (std::size_t k = 0; k < g.size(); ++k)
-      if (angular_distance_deg(q, g[k]) < kSameRotationDeg) return k;
-    return g.size();
-  };
-  for (std::size_t i = 0; i < g.size(); ++i)
-    for (std::size_t j = 0; j < i; ++j)
-      if (angular_distance_deg(g[i], g[j]) < kSameRotationDeg)
-        return who + "symmetry_group[" + std::to_string(j) + "] and [" + std::to_string(i) +
-               "] are the same rotation (q and -q are one rotation)";
-  // A finite set of rotations closed under the product is a group (it contains the identity).
-  for (std::size_t i = 0; i < g.size(); ++i)
-    for (std::size_t j = 0; j < g.size(); ++j)
-      if (const Quaternion p = g[i] * g[j]; find(p) == g.size())
-        return who + "symmetry_group is not a group: [" + std::to_string(i) + "] o [" + std::to_string(j) +
-               "] = " + format_quaternion(p) + " is not one of its rotations (expected a group closed under the "
-               "product, e.g. rotation_group(axis, n))";
-  if (alpha.size() != g.size() + 1)
-    return who + "alpha has " + std::to_string(alpha.size()) + " weights; expected " + std::to_string(g.size() + 1) +
+  if (alpha.size() != order + 1)
+    return who + "alpha has " + std::to_string(alpha.size()) + " weights; expected " + std::to_string(order + 1) +
            " (one per symmetry group element, then the uniform component's)";
   if (std::string e = check_weights(alpha, "alpha"); !e.empty()) return who + e;
   return {};
@@ -184,6 +159,20 @@ SymmetricMeasurementModel::SymmetricMeasurementModel(const SymmetricModelOptions
   options_.alpha = normalized(options.alpha);
   inverse_group_.reserve(options_.symmetry_group.size());
   for (const Quaternion& s : options_.symmetry_group) inverse_group_.push_back(s.conjugate());
+  if (options_.continuous_axis) {
+    const Eigen::Vector3d a = safe_normalized(*options_.continuous_axis);
+    options_.continuous_axis = a;
+    const Eigen::Vector3d e1 = perpendicular(a), e2 = a.cross(e1);  // (e1, e2, a) right-handed
+    // Right basis b_i = (0, e1), (0, e2), (0, a), 1; component j's columns are z o b_i o s_j*.
+    const std::array<Quaternion, 4> b{pure(e1), pure(e2), pure(a), Quaternion{}};
+    Eigen::Matrix4d V;
+    for (int i = 0; i < 4; ++i) V.col(i) = b[static_cast<std::size_t>(i)].wxyz();
+    noise_ = Bingham(Eigen::Vector3d(options_.kappa, options_.kappa, 0), V);
+    for (const Quaternion& s : inverse_group_) {
+      for (int i = 0; i < 4; ++i) V.col(i) = (b[static_cast<std::size_t>(i)] * s).wxyz();
+      right_bases_.push_back(V);
+    }
+  }
 }
 
 BinghamMixture SymmetricMeasurementModel::measurement_mixture(const Quaternion& z) const {
@@ -195,9 +184,16 @@ BinghamMixture SymmetricMeasurementModel::measurement_mixture(const Quaternion& 
 void SymmetricMeasurementModel::measurement_mixture(const Quaternion& z, BinghamMixture& out) const {
   const Quaternion t = checked_unit(z, "SymmetricMeasurementModel", "measurement z");
   out.clear_for_assignment();
-  // z = w o q o s  <=>  w = (z o s*) o q*: component j is the left inversion for z o s_j*.
-  for (std::size_t j = 0; j < inverse_group_.size(); ++j)
-    out.append(options_.alpha[j], left_inverted(noise_, t * inverse_group_[j]));
+  if (!right_bases_.empty()) {
+    // q on the circle z o r* o s_j* = z o s_j* o r' (r' about R_{s_j} a): columns z o b_i o s_j*.
+    const Eigen::Matrix4d L = left_multiplication_matrix(t);
+    for (std::size_t j = 0; j < right_bases_.size(); ++j)
+      out.append(options_.alpha[j], Bingham(noise_.kappa(), L * right_bases_[j]));
+  } else {
+    // z = w o q o s  <=>  w = (z o s*) o q*: component j is the left inversion for z o s_j*.
+    for (std::size_t j = 0; j < inverse_group_.size(); ++j)
+      out.append(options_.alpha[j], left_inverted(noise_, t * inverse_group_[j]));
+  }
   out.append(options_.alpha.back(), uniform_);
   out.finish_assignment();  // alpha was validated at construction: cannot throw
 }

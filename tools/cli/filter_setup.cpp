@@ -17,9 +17,10 @@ Model make_model(ModelSetup s) {
     case ModelKind::symmetric: {
       SymmetricModelOptions o;
       o.kappa = s.kappa;
-      o.symmetry_group = with_context("--symmetry-axis/--folds", [&] { return rotation_group(s.symmetry_axis, s.folds); });
+      if (!s.symmetry_group.empty()) o.symmetry_group = s.symmetry_group;
+      o.continuous_axis = s.continuous_axis;
       o.alpha = s.alpha;
-      return with_context("--kappa/--alpha", [&] { return Model(SymmetricMeasurementModel(o)); });
+      return with_context("--kappa/--alpha/--symmetry-*", [&] { return Model(SymmetricMeasurementModel(o)); });
     }
     case ModelKind::views: {
       ViewModelOptions o;

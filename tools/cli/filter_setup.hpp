@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -34,15 +35,16 @@ struct ModelSetup {
   /// default; gaussian: noise, outlier; symmetric: one per group rotation, then the uniform's).
   double kappa = kDefaultKappa;
   std::vector<double> alpha;
-  /// symmetric: the n-fold rotation group about the axis.
-  Eigen::Vector3d symmetry_axis = Eigen::Vector3d::UnitZ();
-  int folds = kDefaultFolds;
+  /// symmetric: the symmetry group (empty: the model's default, C4 about z) and the axis of a
+  /// continuous symmetry.
+  std::vector<Quaternion> symmetry_group;
+  std::optional<Eigen::Vector3d> continuous_axis;
   /// views: the training directions and the concentration off each viewing circle.
   std::vector<Eigen::Vector3d> directions;
   double view_kappa = kDefaultViewKappa;
 };
 
-/// The model (std::invalid_argument behind the flags: --kappa/--alpha, --symmetry-axis/--folds,
+/// The model (std::invalid_argument behind the flags: --kappa/--alpha, --symmetry-*,
 /// --view-kappa/--directions).
 Model make_model(ModelSetup setup);
 

@@ -29,6 +29,7 @@
 #include "bmm/models/bingham.hpp"
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
+#include "bmm/models/symmetry_group.hpp"
 
 #include <oneapi/tbb/task_arena.h>
 
@@ -132,7 +133,7 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 }
 
 void run_fuse(const FuseArgs& args) {
-  check_stdin_once({args.sequence, args.directions, args.truth_file});
+  check_stdin_once({args.sequence, args.directions, args.truth_file, args.symmetry_rotations});
   const Setup setup = parse_setup(args);
 
   std::vector<Eigen::Vector3d> directions;
@@ -271,9 +272,10 @@ void add_fuse_command(CLI::App& app, Commands& commands) {
                       format_number(kDefaultKappa) + ")")
       ->type_name("K");
   cmd->add_option("--alpha", args->alpha,
-                  "gaussian: noise,outlier weights (default 0.95,0.05); symmetric: one weight per rotation "
-                  "(0, +step, -step, ..., 180 last) then the uniform's (default 0.45,0.15,0.15,0.15,0.1 for 4 "
-                  "folds); sum 1 (within 2%: divided by the sum, with a note)")
+                  "gaussian: noise,outlier weights (default 0.95,0.05); symmetric: one weight per rotation of the "
+                  "group in its order (--folds: 0, +step, -step, ..., 180 last) then the uniform's (default 0.45 for "
+                  "the identity, 0.45 shared by the other rotations, 0.1: 0.45,0.15,0.15,0.15,0.1 for 4 folds); sum 1 "
+                  "(within 2%: divided by the sum, with a note)")
       ->type_name("A1,A2,...");
   cmd->add_option("--particles", args->particles,
                   "smc only: particles M (default " + std::to_string(smc.particles) + ", at most 10^8 and the memory limit)")
@@ -293,6 +295,24 @@ void add_fuse_command(CLI::App& app, Commands& commands) {
                   "symmetric only: n of the n-fold rotation group about the axis (default " +
                       std::to_string(kDefaultFolds) + ", at most " + std::to_string(kMaxFolds) + ")")
       ->type_name("N");
+  cmd->add_option("--symmetry-group", args->symmetry_group,
+                  "symmetric only: the object's symmetry group instead of --folds: C<n> (n-fold about the axis), D<n> "
+                  "(order 2n: C<n> and n half turns about axes perpendicular to it, the first the second axis), T, O, I "
+                  "(orders 12, 24, 60: the half turns about the axis, the second axis and their cross product are "
+                  "elements; for O quarter turns; docs/formats.md)")
+      ->type_name("GROUP");
+  cmd->add_option("--symmetry-second-axis", args->symmetry_second_axis,
+                  "--symmetry-group D<n>, T, O, I: the group's second axis, perpendicular to --symmetry-axis (default 1,0,0)")
+      ->type_name("X,Y,Z");
+  cmd->add_option("--symmetry-rotations", args->symmetry_rotations,
+                  "symmetric only: the group as a CSV w,x,y,z of its rotations (object frame), identity first, closed "
+                  "under the product within " +
+                      format_number(kSymmetryToleranceDeg) + " deg")
+      ->type_name("FILE.csv");
+  cmd->add_option("--symmetry", args->symmetry,
+                  "symmetric only: continuous: also symmetric under every rotation about --symmetry-axis (a "
+                  "cylinder; components with k3 = 0); the group is then C1, or D1 for alike ends")
+      ->type_name("continuous");
   cmd->add_option("--directions", args->directions,
                   "views only (required): CSV x,y,z of the D training directions (object frame, object to camera)")
       ->type_name("DIRS.csv");

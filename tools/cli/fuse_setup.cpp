@@ -3,7 +3,9 @@
 
 #include "common.hpp"
 
+#include "bmm/io/sequence.hpp"
 #include "bmm/kernels/normalizer.hpp"
+#include "bmm/models/symmetry_group.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -58,8 +60,8 @@ Alpha parse_alpha(const std::string& text, std::size_t expected, std::string_vie
   return a;
 }
 
-// The symmetric model's default alpha for an n-fold group: Table III's second vector
-// (.45, .15, .15, .15, .1) for n = 4, and in general .45 for the identity, .45 shared by the other
+// The symmetric model's default alpha for a group of order n: Table III's second vector
+// (.45, .15, .15, .15, .1) for C4, and in general .45 for the identity, .45 shared by the other
 // n - 1 rotations, .1 for the uniform component (n = 1: .9 and .1).
 std::vector<double> default_symmetric_alpha(std::size_t folds) {
   std::vector<double> alpha(folds + 1);
@@ -80,6 +82,82 @@ double parse_concentration(const std::string& text, std::string_view flag, doubl
     throw std::invalid_argument(std::string(flag) + ": " + format_number(k) + " is below the supported range (>= " +
                                 format_number(kMinConcentration) + ")");
   return k;
+}
+
+// The symmetric model's flags, with their names.
+std::vector<std::pair<std::string, std::string>> symmetry_flags(const FuseArgs& args) {
+  return {{args.symmetry_axis, "--symmetry-axis"},
+          {args.folds, "--folds"},
+          {args.symmetry_group, "--symmetry-group"},
+          {args.symmetry_second_axis, "--symmetry-second-axis"},
+          {args.symmetry_rotations, "--symmetry-rotations"},
+          {args.symmetry, "--symmetry"}};
+}
+
+Eigen::Vector3d parse_axis(const std::string& text, const std::string& flag) {
+  const std::vector<double> a = parse_numbers(text, 3, flag);
+  const Eigen::Vector3d v(a[0], a[1], a[2]);
+  if (!is_direction(v)) throw std::invalid_argument(flag + ": the axis is zero (expected a non-zero vector x,y,z)");
+  return v;
+}
+
+// --symmetry, --symmetry-axis, --folds, --symmetry-group, --symmetry-second-axis, --symmetry-rotations
+// into s.symmetry_group (identity first) and s.continuous_axis; returns the group in words for
+// messages ("--folds 4", "--symmetry-group O (order 24)").
+std::string parse_symmetry(const FuseArgs& args, Setup& s) {
+  const bool continuous = !args.symmetry.empty();
+  if (continuous && args.symmetry != "continuous")
+    throw std::invalid_argument("--symmetry: '" + args.symmetry + "' is not continuous (the one kind: full rotational "
+                                "symmetry about --symmetry-axis; finite groups are --symmetry-group)");
+  const auto exclusive = [&](const std::string& a, const std::string& a_flag, const std::string& b, const std::string& b_flag) {
+    if (!a.empty() && !b.empty()) throw std::invalid_argument(a_flag + " and " + b_flag + " exclude each other");
+  };
+  exclusive(args.folds, "--folds", args.symmetry_group, "--symmetry-group");
+  exclusive(args.folds, "--folds", args.symmetry_rotations, "--symmetry-rotations");
+  exclusive(args.symmetry_group, "--symmetry-group", args.symmetry_rotations, "--symmetry-rotations");
+  exclusive(args.symmetry_second_axis, "--symmetry-second-axis", args.symmetry_rotations, "--symmetry-rotations");
+  if (!continuous)
+    exclusive(args.symmetry_axis, "--symmetry-axis", args.symmetry_rotations,
+              "--symmetry-rotations (the file's rotations are in the object frame already)");
+  if (continuous && !args.folds.empty())
+    throw std::invalid_argument("--folds does not apply to --symmetry continuous (every rotation about the axis is a "
+                                "symmetry already)");
+  if (!args.symmetry_axis.empty()) s.symmetry_axis = parse_axis(args.symmetry_axis, "--symmetry-axis");
+  if (continuous) s.continuous_axis = s.symmetry_axis;
+
+  if (!args.symmetry_rotations.empty()) {
+    const Input input = read_input(args.symmetry_rotations);
+    s.symmetry_group = io::parse_rotations_csv(input.text, input.source);
+    if (const std::string e = check_symmetry_group(s.symmetry_group); !e.empty())
+      throw std::invalid_argument("--symmetry-rotations " + args.symmetry_rotations + ": not a rotation group: " + e +
+                                  " (elements numbered from 0 in the file's row order)");
+    return "--symmetry-rotations " + args.symmetry_rotations + " (order " + std::to_string(s.symmetry_group.size()) + ")";
+  }
+  if (!args.symmetry_group.empty()) {
+    const bool cyclic = args.symmetry_group[0] == 'C';
+    if (cyclic)
+      reject(args.symmetry_second_axis, "--symmetry-second-axis does not apply to --symmetry-group " +
+                                            args.symmetry_group + " (a cyclic group has one axis)");
+    const Eigen::Vector3d second = args.symmetry_second_axis.empty()
+                                       ? Eigen::Vector3d::UnitX()
+                                       : parse_axis(args.symmetry_second_axis, "--symmetry-second-axis");
+    s.symmetry_group = with_context("--symmetry-group " + args.symmetry_group, [&] {
+      return symmetry_group(args.symmetry_group, s.symmetry_axis, second);
+    });
+    return "--symmetry-group " + args.symmetry_group + " (order " + std::to_string(s.symmetry_group.size()) + ")";
+  }
+  reject(args.symmetry_second_axis, "--symmetry-second-axis applies to --symmetry-group D<n>, T, O or I only");
+  if (continuous) {
+    s.symmetry_group = {Quaternion{}};
+    return "--symmetry continuous";
+  }
+  int folds = kDefaultFolds;
+  if (!args.folds.empty()) {
+    folds = static_cast<int>(parse_count(args.folds, "--folds", kMaxFolds));
+    if (folds == 0) throw std::invalid_argument("--folds: must be >= 1");
+  }
+  s.symmetry_group = rotation_group(s.symmetry_axis, folds);
+  return "--folds " + std::to_string(folds);
 }
 
 std::optional<Quaternion> parse_truth(const std::string& text) {
@@ -113,8 +191,7 @@ Setup parse_setup(const FuseArgs& args) {
     reject(args.model, "--model" + no_model);
     reject(args.kappa, "--kappa" + no_model);
     reject(args.alpha, "--alpha" + no_model);
-    reject(args.symmetry_axis, "--symmetry-axis" + no_model);
-    reject(args.folds, "--folds" + no_model);
+    for (const auto& [value, flag] : symmetry_flags(args)) reject(value, flag + no_model);
     reject(args.directions, "--directions" + no_model);
     reject(args.view_kappa, "--view-kappa" + no_model);
   } else if (args.model.empty()) {
@@ -147,8 +224,7 @@ Setup parse_setup(const FuseArgs& args) {
   if (s.filter == FilterKind::smc) reject(args.nmax, "--nmax applies to --filter mr only (N_max of multiply & reduce)");
   if (s.filter == FilterKind::mr) reject(args.particles, "--particles applies to --filter smc only (M of SMC)");
   if (s.model != ModelKind::symmetric) {
-    reject(args.symmetry_axis, "--symmetry-axis applies to --model symmetric only");
-    reject(args.folds, "--folds applies to --model symmetric only");
+    for (const auto& [value, flag] : symmetry_flags(args)) reject(value, flag + " applies to --model symmetric only");
   }
   if (s.model != ModelKind::views) {
     reject(args.directions, "--directions applies to --model views only");
@@ -190,25 +266,16 @@ Setup parse_setup(const FuseArgs& args) {
       break;
     case ModelKind::symmetric: {
       s.kappa = parse_concentration(args.kappa, "--kappa", kDefaultKappa);
-      if (!args.symmetry_axis.empty()) {
-        const std::vector<double> a = parse_numbers(args.symmetry_axis, 3, "--symmetry-axis");
-        s.symmetry_axis = {a[0], a[1], a[2]};
-        if (!is_direction(s.symmetry_axis))
-          throw std::invalid_argument("--symmetry-axis: the axis is zero (expected a non-zero vector x,y,z)");
-      }
-      if (!args.folds.empty()) {
-        s.folds = static_cast<int>(parse_count(args.folds, "--folds", kMaxFolds));
-        if (s.folds == 0) throw std::invalid_argument("--folds: must be >= 1");
-      }
-      const auto folds = static_cast<std::size_t>(s.folds);
+      const std::string group_words = parse_symmetry(args, s);
+      const std::size_t order = s.symmetry_group.size();
       if (!args.alpha.empty()) {
-        Alpha a = parse_alpha(args.alpha, folds + 1,
-                              "--model symmetric with --folds " + std::to_string(folds) +
+        Alpha a = parse_alpha(args.alpha, order + 1,
+                              "--model symmetric with " + group_words +
                                   " (one per rotation of the group, then the uniform component's)");
         s.alpha = std::move(a.values);
         s.alpha_note = std::move(a.note);
       } else {
-        s.alpha = default_symmetric_alpha(folds);
+        s.alpha = default_symmetric_alpha(order);
       }
       break;
     }
@@ -224,8 +291,8 @@ ModelSetup model_setup(const Setup& s, std::vector<Eigen::Vector3d> directions) 
   m.kind = s.model;
   m.kappa = s.kappa;
   m.alpha = s.alpha;
-  m.symmetry_axis = s.symmetry_axis;
-  m.folds = s.folds;
+  m.symmetry_group = s.symmetry_group;
+  m.continuous_axis = s.continuous_axis;
   m.directions = std::move(directions);
   m.view_kappa = s.view_kappa;
   return m;
@@ -252,7 +319,7 @@ FuseSize fuse_size(const Setup& s, std::size_t directions) {
   size.n_max = s.n_max;
   size.grid = s.grid;
   size.components = s.model == ModelKind::gaussian    ? 2
-                    : s.model == ModelKind::symmetric ? static_cast<std::uint64_t>(s.folds) + 1
+                    : s.model == ModelKind::symmetric ? static_cast<std::uint64_t>(s.symmetry_group.size()) + 1
                                                       : directions;
   return size;
 }

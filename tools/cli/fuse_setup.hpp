@@ -34,6 +34,7 @@ struct FuseArgs {
   // Empty = not given: defaults apply, and flags that do not fit the filter/model are detected.
   std::string kappa, alpha, particles, nmax, symmetry_axis, folds, directions, view_kappa, truth, threads, grid;
   std::string process_kappa, truth_file;
+  std::string symmetry_group, symmetry_second_axis, symmetry_rotations, symmetry;
   std::string seed;  // empty: 0
   bool json = false;
 };
@@ -57,14 +58,18 @@ struct Setup {
   std::vector<double> alpha;  // empty: the model's default
   std::string alpha_note;
   Eigen::Vector3d symmetry_axis = Eigen::Vector3d::UnitZ();
-  int folds = kDefaultFolds;
+  /// symmetric: the group (identity first; from --folds, --symmetry-group or --symmetry-rotations;
+  /// default C4 about the axis, C1 with --symmetry continuous) and the continuous symmetry's axis.
+  std::vector<Quaternion> symmetry_group;
+  std::optional<Eigen::Vector3d> continuous_axis;
   double view_kappa = kDefaultViewKappa;
   std::optional<Quaternion> truth;
   /// --process-kappa: the isotropic process noise n_t of a moving object, K = KP (1, 1, 1).
   std::optional<double> process_kappa;
 };
 
-/// Everything the flags say, checked before any file is read (std::invalid_argument naming the flag).
+/// Everything the flags say, checked before the sequence is read (std::invalid_argument naming the
+/// flag); a --symmetry-rotations file is read and checked here.
 Setup parse_setup(const FuseArgs& args);
 
 /// The settings of the measurement model (`directions`: the views model's training directions).

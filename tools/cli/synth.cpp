@@ -18,11 +18,13 @@
 // Test hook: BMM_SYNTH_TEST_FAIL_INSTALL=k makes the k-th install rename (1-based) fail as if the
 // system refused it, so that the roll-back can be tested (tests/test_cli_synth.cpp).
 #include "common.hpp"
+#include "filter_setup.hpp"
 #include "limits.hpp"
 
 #include "bmm/io/sequence.hpp"
 #include "bmm/kernels/normalizer.hpp"
 #include "bmm/io/text.hpp"
+#include "bmm/models/symmetry_group.hpp"
 #include "bmm/experiments/synthetic.hpp"
 
 #include <unistd.h>
@@ -56,6 +58,7 @@ struct SynthArgs {
   std::string noise;                            // III-A noise law; empty: gaussian (paper_rotation_options)
   std::string outlier_fraction, outlier_scale;  // empty: the library's defaults (0.15, 5)
   std::string motion, step_deg, process_kappa;  // a moving object; empty: static
+  std::string symmetry_group;                  // filter: flips from this group; empty: its 4-fold one
 };
 
 struct OutputFile {
@@ -69,7 +72,7 @@ OrderedJson quaternion_json(const Quaternion& q) { return OrderedJson::array({q.
 OrderedJson vector_json(const Eigen::Vector3d& v) { return OrderedJson::array({v.x(), v.y(), v.z()}); }
 
 std::vector<OutputFile> rotation_files(RotationObject object, const RotationExperimentOptions& o,
-                                       const RotationExperiment& e) {
+                                       const RotationExperiment& e, const std::string& group_name) {
   io::RotationSequence sequence;
   for (std::size_t t = 0; t < e.measurements.size(); ++t) {
     sequence.views.push_back(t);
@@ -90,8 +93,15 @@ std::vector<OutputFile> rotation_files(RotationObject object, const RotationExpe
     g["outlier_fraction"] = o.outlier_fraction;
     g["outlier_scale"] = o.outlier_scale;
   }
-  g["symmetry_axis"] = vector_json(safe_normalized(o.symmetry_axis));
-  g["symmetry_folds"] = o.symmetry_folds;
+  if (o.symmetry_group.empty()) {
+    g["symmetry_axis"] = vector_json(safe_normalized(o.symmetry_axis));
+    g["symmetry_folds"] = o.symmetry_folds;
+  } else {
+    g["symmetry_group"] = group_name;
+    OrderedJson elements = OrderedJson::array();
+    for (const Quaternion& s : o.symmetry_group) elements.push_back(quaternion_json(s));
+    g["symmetry_rotations"] = std::move(elements);
+  }
   g["flips"] = o.flips;
   g["late_flips"] = o.late_flips;
   g["late_views"] = o.late_views;
@@ -117,6 +127,7 @@ std::vector<OutputFile> rotation_files(RotationObject object, const RotationExpe
     m["noise_deg"] = e.noise_deg[t];
     m["noise_scale"] = e.noise_scale[t];
     m["flip_deg"] = e.flip_deg[t];
+    if (!e.flip_element.empty()) m["flip_element"] = e.flip_element[t];
     measurements.push_back(std::move(m));
   }
   truth["measurements"] = std::move(measurements);
@@ -342,6 +353,17 @@ void run_synth(const SynthArgs& args) {
     }
     if (!args.views.empty()) o.views = count_flag(args.views, "--views", kMaxViews);
     o.motion = parse_motion(args);
+    if (!args.symmetry_group.empty()) {
+      if (*rotation_object != RotationObject::filter)
+        throw std::invalid_argument("--symmetry-group applies to filter only (the symmetric object; " + args.object +
+                                    " has a unique pose)");
+      o.symmetry_group = with_context("--symmetry-group", [&] {
+        return symmetry_group(args.symmetry_group, Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX());
+      });
+      if (o.symmetry_group.size() < 2)
+        throw std::invalid_argument("--symmetry-group " + args.symmetry_group + ": the trivial group has no flips "
+                                    "(expected a group of order >= 2)");
+    }
     // The late window only places the filter's flips; without flips it just has to fit.
     if (o.flips == 0) o.late_views = std::min(o.late_views, o.views);
     if (o.flips > 0 && o.views < o.late_views + (o.flips - o.late_flips))
@@ -353,7 +375,7 @@ void run_synth(const SynthArgs& args) {
       throw std::invalid_argument("--views " + std::to_string(o.views) + ": " + e);
     check_memory("synth", synth_memory({false, o.views, 1}));
     const RotationExperiment e = generate_rotation_experiment(o);
-    files = rotation_files(*rotation_object, o, e);
+    files = rotation_files(*rotation_object, o, e, args.symmetry_group);
     summary["truth"] = quaternion_json(e.truth);
     summary["noise"] = o.noise == RotationNoise::heavy ? "heavy" : "gaussian";
     summary["sigma_deg"] = e.sigma_deg;
@@ -433,6 +455,11 @@ void add_synth_command(CLI::App& app, Commands& commands) {
   cmd->add_option("--process-kappa", args->process_kappa,
                   "--motion: process noise n_t ~ Bingham K = KP (1,1,1), mode identity, < 0 (default: none)")
       ->type_name("KP");
+  cmd->add_option("--symmetry-group", args->symmetry_group,
+                  "filter only: its flips by a uniformly chosen non-identity element of C<n>, D<n>, T, O or I in the "
+                  "standard frame (main axis z, second axis x; bmm/models/symmetry_group.hpp) instead of its 4-fold "
+                  "group; truth.json lists the group's rotations and each view's flip_element")
+      ->type_name("GROUP");
   cmd->footer("Files (docs/formats.md): valve/control/filter: sequence.csv, truth.json (with --motion also truth.csv); bunny/mug: directions.csv, "
               "seq_00.csv ..., truth.json. All or none: the files are written to temporaries, then installed with "
               "the old ones kept aside until all are in place; on an error DIR is left as it was. A JSON summary "

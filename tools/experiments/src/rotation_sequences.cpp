@@ -76,7 +76,11 @@ std::string RotationExperimentOptions::validate() const {
     return who + "outlier_scale = " + format_number(outlier_scale) + " must be in [1, 20]";
   if (symmetry_folds < 1) return who + "symmetry_folds = " + std::to_string(symmetry_folds) + " must be >= 1";
   if (std::string e = check_axis(symmetry_axis, "symmetry_axis"); !e.empty()) return who + e;
-  if (flips > 0 && symmetry_folds < 2)
+  if (!symmetry_group.empty()) {
+    if (std::string e = check_symmetry_group(symmetry_group); !e.empty()) return who + "symmetry_group: " + e;
+    if (flips > 0 && symmetry_group.size() < 2)
+      return who + "flips = " + std::to_string(flips) + " needs a symmetry_group of order >= 2 (the trivial group has no flip)";
+  } else if (flips > 0 && symmetry_folds < 2)
     return who + "flips = " + std::to_string(flips) + " needs symmetry_folds >= 2 (a 1-fold object has no flip)";
   if (late_views > views)
     return who + "late_views = " + std::to_string(late_views) + " exceeds views = " + std::to_string(views);
@@ -131,8 +135,16 @@ RotationExperiment generate_rotation_experiment(const RotationExperimentOptions&
     std::vector<std::size_t> positions(late.begin(), late.begin() + static_cast<std::ptrdiff_t>(options.late_flips));
     positions.insert(positions.end(), early.begin(), early.begin() + static_cast<std::ptrdiff_t>(options.flips - options.late_flips));
     std::sort(positions.begin(), positions.end());
+    const std::vector<Quaternion>& group = options.symmetry_group;
+    if (!group.empty()) out.flip_element.assign(n, 0);
     const int folds = options.symmetry_folds;
     for (const std::size_t t : positions) {
+      if (!group.empty()) {
+        const std::size_t k = 1 + uniform_index(rng, group.size() - 1);
+        out.flip_element[t] = k;
+        out.flip_deg[t] = angular_distance_deg(group[k], Quaternion{});
+        continue;
+      }
       const int k = 1 + static_cast<int>(uniform_index(rng, static_cast<std::size_t>(folds - 1)));
       // 360 k / n folded into (-180, 180]; exact for n = 4 (90, 180, -90).
       const double deg = 360.0 * k / folds;
@@ -190,7 +202,8 @@ RotationExperiment generate_rotation_experiment(const RotationExperimentOptions&
     out.noise_deg[t] = angular_distance_deg(w, Quaternion{});
     Quaternion z = w * (out.truths.empty() ? out.truth : out.truths[t]);
     // s_t on the right: a rotation about the object-frame axis (paper III-A: z_t o s, cf. p_S).
-    if (out.flip_deg[t] != 0) z = z * rotation_about(axis, out.flip_deg[t] * kDegree);
+    if (!out.flip_element.empty()) z = z * options.symmetry_group[out.flip_element[t]].normalized();
+    else if (out.flip_deg[t] != 0) z = z * rotation_about(axis, out.flip_deg[t] * kDegree);
     out.measurements[t] = positive_w(z);
   }
   return out;

@@ -4,6 +4,7 @@
 //   rotation-measurement sequence (paper III-A)   view,w,x,y,z
 //   view-classification sequence (paper III-B)    view,cam_w,cam_x,cam_y,cam_z,p_0,...,p_{D-1}
 //   training view directions (object frame)       x,y,z
+//   a list of rotations (e.g. a symmetry group)   w,x,y,z
 //
 // The two sequences may carry four more columns u_w,u_x,u_y,u_z, found by name anywhere in the
 // header (all four or none): u_t, the known rotation of the object between view t-1 and view t
@@ -80,10 +81,15 @@ ViewSequence parse_view_sequence_csv(std::string_view text, std::string_view sou
 std::vector<Eigen::Vector3d> parse_directions_csv(std::string_view text, std::string_view source = "<string>",
                                                   const ReadLimits& limits = {});
 
+/// A list of rotations, one unit quaternion (within 1e-6) per row, returned as written.
+std::vector<Quaternion> parse_rotations_csv(std::string_view text, std::string_view source = "<string>",
+                                            const ReadLimits& limits = {});
+
 /// read_text_file + parse with the path as the source.
 RotationSequence read_rotation_sequence_csv(const std::filesystem::path& path, const ReadLimits& limits = {});
 ViewSequence read_view_sequence_csv(const std::filesystem::path& path, const ReadLimits& limits = {});
 std::vector<Eigen::Vector3d> read_directions_csv(const std::filesystem::path& path, const ReadLimits& limits = {});
+std::vector<Quaternion> read_rotations_csv(const std::filesystem::path& path, const ReadLimits& limits = {});
 
 /// Header, then one line per row, numbers with 17 significant digits (exact round trip); the motion
 /// columns last, if `motions` is not empty (then one per view, each a unit quaternion). The data are

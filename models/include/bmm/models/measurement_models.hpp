@@ -16,11 +16,13 @@
 #include "bmm/kernels/quaternion.hpp"
 #include "bmm/models/bingham.hpp"
 #include "bmm/models/mixture.hpp"
+#include "bmm/models/symmetry_group.hpp"
 
 #include <Eigen/Core>
 
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -88,14 +90,16 @@ class GaussianMeasurementModel {
 //              = sum_j alpha_j B(q; K, V* o z o s_j*) + alpha_{|G|+1} B_uni.
 //
 // Component j has its mode at q = z o s_j*. With equal alpha_j the density is invariant under
-// q -> q o s for s in G (the group permutes the components).
-
-/// The n-fold rotation group about a unit object axis a (any non-zero vector, normalized): rotations
-/// by 2 pi k / n, ordered by angle magnitude with the positive angle first: 0, +step, -step, +2 step,
-/// -2 step, ..., and 180 degrees last when n is even. For n = 4 this is the paper's 0, +90, -90, 180
-/// (so alpha lines up with Table III). Quaternions (cos(t/2), sin(t/2) a); the 180-degree element is
-/// exactly (0, a). Throws std::invalid_argument for n < 1 or an axis that is zero or not finite.
-std::vector<Quaternion> rotation_group(const Eigen::Vector3d& axis, int folds);
+// q -> q o s for s in G (the group permutes the components). The groups: symmetry_group.hpp.
+//
+// Continuous symmetry (a cylinder, the paper's Fig. 1 with k3 = 0): an object that looks the same
+// after any rotation r about its object axis a is seen at q o r for every r; component j is then the
+// Bingham with k1 = k2 = kappa, k3 = 0 and basis z o s_j* o (0, e1), z o s_j* o (0, e2),
+// z o s_j* o (0, a_j), z o s_j* (a_j = R_{s_j} a, (e1, e2, a_j) orthonormal): its density is largest
+// on the whole circle { z o s_j* o r : r about a_j } and invariant under q -> q o r. This is the view
+// model's form (III-B), not the exact average of the isotropic noise over the circle. The finite group
+// G then holds the rotations that turn a onto +-a, one per coset of the rotations about a: the
+// identity, and for a part whose two ends look alike a half turn about an axis perpendicular to a.
 
 struct SymmetricModelOptions {
   /// Concentration kappa < 0 of each symmetric component, K = kappa (1, 1, 1).
@@ -103,6 +107,10 @@ struct SymmetricModelOptions {
   /// The object's symmetry group in the object frame: unit quaternions (within kUnitNormTolerance;
   /// normalized), closed under the product up to sign, no rotation twice. Default: 4-fold about z.
   std::vector<Quaternion> symmetry_group = rotation_group(Eigen::Vector3d::UnitZ(), 4);
+  /// Set: the object is also symmetric under every rotation about this object axis (non-zero,
+  /// finite; normalized). symmetry_group must then map the axis to +-itself and hold no two elements
+  /// that differ by a rotation about it (so at most two: see the comment above).
+  std::optional<Eigen::Vector3d> continuous_axis{};
   /// One weight per group element, in the group's order, then the uniform component's: |G| + 1
   /// weights >= 0 summing to 1 within kProbabilitySumTolerance. Default: Table III's second vector.
   /// (Table III's first and third vectors sum to 1.01 and 0.99: divide them by their sum.)
@@ -120,7 +128,8 @@ class SymmetricMeasurementModel {
   const SymmetricModelOptions& options() const { return options_; }
   /// |G| + 1.
   std::size_t component_count() const { return options_.symmetry_group.size() + 1; }
-  /// The noise Bingham of every symmetric component (mode at the identity).
+  /// The noise Bingham of every symmetric component (mode at the identity); for a continuous
+  /// symmetry the component of the identity element at z = identity, K = (kappa, kappa, 0).
   const Bingham& noise_component() const { return noise_; }
 
   /// p_S(z | q) as a mixture over q, components in the group's order then the uniform one.
@@ -135,6 +144,7 @@ class SymmetricMeasurementModel {
   Bingham noise_;
   Bingham uniform_;                        // built once: Bingham() evaluates the normalizer
   std::vector<Quaternion> inverse_group_;  // s_j*, precomputed
+  std::vector<Eigen::Matrix4d> right_bases_;  // continuous: columns s_j* o (0, e1), (0, e2), (0, a_j), 1
 };
 
 // ---------------------------------------------------------------------------------------------------

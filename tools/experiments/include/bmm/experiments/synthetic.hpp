@@ -186,6 +186,10 @@ struct RotationExperimentOptions {
   int symmetry_folds = 4;
   /// The symmetry axis a in the object frame, non-zero (normalized). The filter's: z.
   Eigen::Vector3d symmetry_axis = Eigen::Vector3d::UnitZ();
+  /// Non-empty: the object's symmetry group instead (symmetry_group.hpp: identity first, a group
+  /// within kSymmetryToleranceDeg, order >= 2 if flips > 0); a flipped view is rotated by a
+  /// uniformly chosen non-identity element, and symmetry_folds and symmetry_axis are not used.
+  std::vector<Quaternion> symmetry_group;
   /// Flipped measurements in all (<= views; needs symmetry_folds >= 2 if > 0). The paper's filter: 7.
   std::size_t flips = 0;
   /// Of them, how many among the last late_views views (<= flips, <= late_views; the remaining
@@ -214,6 +218,9 @@ struct RotationExperiment {
   std::vector<Quaternion> measurements;  ///< z_t = w_t o q o s_t, t = 0..views-1 (w >= 0)
   std::vector<double> noise_deg;         ///< the rotation angle of w_t, degrees (= |omega| for |omega| <= pi)
   std::vector<double> flip_deg;          ///< the angle of s_t about the axis, in (-180, 180]: 0 unless flipped
+                                         ///< (with symmetry_group: the rotation angle of s_t, in [0, 180])
+  /// With symmetry_group: the index of s_t in it (0, the identity, unless flipped); else empty.
+  std::vector<std::size_t> flip_element;
   std::vector<double> noise_scale;       ///< c_t: 1, or outlier_scale for an outlier view of the heavy law
   double sigma_deg = 0;                  ///< the noise scale sigma (of the views with c_t = 1)
   /// A moving object only (empty if static): x_t, the true orientation of view t (x_0 = truth, w >= 0),
