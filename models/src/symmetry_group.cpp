@@ -9,7 +9,9 @@
 #include <charconv>
 #include <cmath>
 #include <numbers>
+#include <cstdint>
 #include <stdexcept>
+#include <unordered_map>
 
 namespace bmm {
 namespace {
@@ -180,6 +182,69 @@ std::vector<Quaternion> symmetry_group(std::string_view name, const Eigen::Vecto
   throw std::invalid_argument("symmetry group '" + std::string(name) + "' is not known" + expected);
 }
 
+namespace {
+
+// The elements seen so far, found again to kSymmetryToleranceDeg in O(1): a grid of cells of side
+// kCell on each quaternion coordinate holds q and -q (so the sign does not matter); a query looks in
+// its own cell and, where a coordinate is within kReach of a cell boundary, the neighbouring one.
+// Rotations within the tolerance are within kReach of each other (chord |p - q| = 2 sin(angle / 4)
+// for the nearer sign), so none is missed.
+class RotationIndex {
+ public:
+  explicit RotationIndex(std::span<const Quaternion> g) : g_(g) {}
+
+  void insert(std::size_t i) {
+    cells_.emplace(key(cell(g_[i])), i);
+    cells_.emplace(key(cell(-g_[i])), i);
+  }
+
+  // An inserted element within the tolerance of q, or g.size().
+  std::size_t find(const Quaternion& q) const {
+    const std::array<double, 4> c{q.w, q.x, q.y, q.z};
+    std::array<std::array<int, 2>, 4> options{};
+    std::array<int, 4> counts{};
+    for (int d = 0; d < 4; ++d) {
+      const double scaled = c[static_cast<std::size_t>(d)] / kCell;
+      const int base = static_cast<int>(std::floor(scaled));
+      const double frac = scaled - base;
+      auto& o = options[static_cast<std::size_t>(d)];
+      int& n = counts[static_cast<std::size_t>(d)];
+      o[static_cast<std::size_t>(n++)] = base;
+      if (frac < kReach / kCell) o[static_cast<std::size_t>(n++)] = base - 1;
+      else if (frac > 1 - kReach / kCell) o[static_cast<std::size_t>(n++)] = base + 1;
+    }
+    for (int a = 0; a < counts[0]; ++a)
+      for (int b = 0; b < counts[1]; ++b)
+        for (int c2 = 0; c2 < counts[2]; ++c2)
+          for (int d = 0; d < counts[3]; ++d) {
+            const auto range = cells_.equal_range(key({options[0][static_cast<std::size_t>(a)], options[1][static_cast<std::size_t>(b)],
+                                                       options[2][static_cast<std::size_t>(c2)], options[3][static_cast<std::size_t>(d)]}));
+            for (auto it = range.first; it != range.second; ++it)
+              if (angular_distance_deg(q, g_[it->second]) < kSymmetryToleranceDeg) return it->second;
+          }
+    return g_.size();
+  }
+
+ private:
+  static constexpr double kCell = 1e-3;
+  static constexpr double kReach = 2e-5;  // > 2 sin(kSymmetryToleranceDeg / 4) = 8.7e-6
+
+  static std::array<int, 4> cell(const Quaternion& q) {
+    return {static_cast<int>(std::floor(q.w / kCell)), static_cast<int>(std::floor(q.x / kCell)),
+            static_cast<int>(std::floor(q.y / kCell)), static_cast<int>(std::floor(q.z / kCell))};
+  }
+  static std::uint64_t key(const std::array<int, 4>& c) {
+    std::uint64_t k = 0;
+    for (const int v : c) k = (k << 16) | static_cast<std::uint16_t>(v + 4096);  // |v| <= 1001
+    return k;
+  }
+
+  std::span<const Quaternion> g_;
+  std::unordered_multimap<std::uint64_t, std::size_t> cells_;
+};
+
+}  // namespace
+
 std::string check_symmetry_group(std::span<const Quaternion> elements) {
   if (elements.empty()) return "the group is empty (expected at least the identity)";
   std::vector<Quaternion> g;
@@ -194,17 +259,16 @@ std::string check_symmetry_group(std::span<const Quaternion> elements) {
   const Quaternion identity{};
   if (!(angular_distance_deg(g[0], identity) < kSymmetryToleranceDeg))
     return "element [0] = " + format_quaternion(elements[0]) + " is not the identity (expected the identity first)";
-  for (std::size_t i = 0; i < g.size(); ++i)
-    for (std::size_t j = 0; j < i; ++j)
-      if (angular_distance_deg(g[i], g[j]) < kSymmetryToleranceDeg)
-        return "elements [" + std::to_string(j) + "] and [" + std::to_string(i) +
-               "] are the same rotation (q and -q are one rotation)";
-  const auto found = [&](const Quaternion& q) {
-    return std::any_of(g.begin(), g.end(), [&](const Quaternion& s) { return angular_distance_deg(q, s) < kSymmetryToleranceDeg; });
-  };
+  RotationIndex index(g);
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    if (const std::size_t j = index.find(g[i]); j != g.size())
+      return "elements [" + std::to_string(j) + "] and [" + std::to_string(i) +
+             "] are the same rotation (q and -q are one rotation)";
+    index.insert(i);
+  }
   for (std::size_t i = 0; i < g.size(); ++i)
     for (std::size_t j = 0; j < g.size(); ++j)
-      if (const Quaternion p = g[i] * g[j]; !found(p))
+      if (const Quaternion p = g[i] * g[j]; index.find(p) == g.size())
         return "not closed under the product: [" + std::to_string(i) + "] o [" + std::to_string(j) + "] = " +
                format_quaternion(canonical(p)) + " is not one of its rotations (within " +
                format_number(kSymmetryToleranceDeg) + " degrees)";
