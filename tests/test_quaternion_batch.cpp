@@ -175,6 +175,42 @@ TEST_CASE_TEMPLATE("conjugate is exact and normalize matches the long double nor
   MESSAGE("normalize: max component error = " << double(worst) << " eps");
 }
 
+TEST_CASE_TEMPLATE("compose_normalized: (a o t) o b normalized matches long double, tails and in place", T, float,
+                   double) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> scale(0.999, 1.001);  // slightly off unit, as after many steps
+  LD worst = 0, worst_norm = 0;
+  for (const auto& off : kOffsets) {
+    for (std::size_t n : kSizes) {
+      CAPTURE(n);
+      auto a = random_units<T>(n, rng, off[0]);
+      auto b = random_units<T>(n, rng, off[1]);
+      for (std::size_t i = 0; i < n; ++i) {
+        const T s = T(scale(rng));
+        const auto v = b.view()[i];
+        b.mutable_view().set(i, {v.w * s, v.x * s, v.y * s, v.z * s});
+      }
+      const QuaternionT<T> t = random_unit<T>(rng);
+      Buffer<T> out(n, off[2]);
+      bmm::compose_normalized(a.view(), t, b.view(), out.mutable_view());
+      for (std::size_t i = 0; i < n; ++i) {
+        const QL ref = (to_ld(a.view()[i]) * to_ld(t) * to_ld(b.view()[i])).normalized();
+        const LD e = max_component_error(out.view()[i], ref);
+        const LD norm = to_ld(out.view()[i]).norm();
+        worst = std::max(worst, e / eps<T>());
+        worst_norm = std::max(worst_norm, std::abs(norm - 1) / eps<T>());
+        REQUIRE(e <= 3 * eps<T>());
+        REQUIRE(std::abs(norm - 1) <= 4 * eps<T>());
+      }
+      auto a2 = a;  // in place on a
+      bmm::compose_normalized(a2.view(), t, b.view(), a2.mutable_view());
+      for (std::size_t i = 0; i < n; ++i) REQUIRE(a2.view()[i] == out.view()[i]);
+    }
+  }
+  MESSAGE("compose_normalized: max component error = " << double(worst) << " eps, max |norm - 1| = "
+                                                       << double(worst_norm) << " eps");
+}
+
 TEST_CASE_TEMPLATE("rotate: matches Eigen's rotation matrix in long double", T, float, double) {
   std::mt19937_64 rng(99);
   std::uniform_real_distribution<double> u(-10, 10);

@@ -143,6 +143,36 @@ TEST_CASE("SIMD uniforms are (2k + 1) 2^-53 exactly: in (0, 1), never 0 or 1, wi
   CHECK(ks_statistic(u, [](double x) { return x; }) < kKsCritical);
 }
 
+TEST_CASE("SIMD 32-bit uniforms are (k + 1/2) 2^-32 + 2^-53 from one step: in (0, 1), U(0, 1) moments") {
+  const std::size_t rounds = (std::size_t{1} << 20) / W;
+  Rng rng(2025, 3);
+  std::vector<pcg32> reference;
+  for (std::size_t j = 0; j < W; ++j) reference.emplace_back(2025, 3 + j);
+  std::vector<double> u;
+  u.reserve(rounds * W);
+  std::size_t mismatches = 0, outside = 0;
+  for (std::size_t r = 0; r < rounds; ++r) {
+    const auto v = lanes(bmm::simd::uniform32(rng));
+    for (std::size_t j = 0; j < W; ++j) {
+      const std::uint64_t k = reference[j]();
+      mismatches += v[j] != (static_cast<double>(k) + 0.5) * 0x1p-32 + 0x1p-53;
+      outside += !(v[j] >= 0x1p-33 && v[j] <= 1 - 0x1p-33);
+      u.push_back(v[j]);
+    }
+  }
+  CHECK(mismatches == 0);
+  CHECK(outside == 0);
+  const double n = static_cast<double>(u.size());
+  double mean = 0, var = 0;
+  for (double v : u) mean += v;
+  mean /= n;
+  for (double v : u) var += (v - mean) * (v - mean);
+  var /= n - 1;
+  CHECK(std::abs(mean - 0.5) < kSigmas * std::sqrt(1.0 / 12.0 / n));
+  CHECK(std::abs(var - 1.0 / 12.0) < kSigmas * std::sqrt((1.0 / 80.0 - 1.0 / 144.0) / n));
+  CHECK(ks_statistic(u, [](double x) { return x; }) < kKsCritical);
+}
+
 TEST_CASE("SIMD Box-Muller normals match the scalar double transform and have the N(0 1) law") {
   const std::size_t rounds = (std::size_t{1} << 19) / W;  // 2^20 normals
   Rng rng(7, 1000);

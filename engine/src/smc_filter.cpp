@@ -8,6 +8,7 @@
 #include <oneapi/tbb/parallel_for.h>
 
 #include <algorithm>
+#include <optional>
 #include <stdexcept>
 #include <utility>
 
@@ -90,6 +91,8 @@ void SmcFilter::predict(const Quaternion& u, const Bingham& noise) {
   // One sampling block per task, composed while it is in cache: block b draws from block number b
   // of the seed, exactly as one sampling call over all particles would.
   const bool isotropic = is_isotropic(noise) && noise.kappa()[0] <= kIsotropicSamplerMaxKappa;
+  const std::optional<IsotropicSampler> isotropic_sampler =
+      isotropic ? std::optional<IsotropicSampler>(std::in_place, noise) : std::nullopt;  // its envelope once
   SamplingOptions noise_sampling;
   const std::size_t block = noise_sampling.block_size;
   const std::size_t blocks = (options_.particles + block - 1) / block;
@@ -100,11 +103,9 @@ void SmcFilter::predict(const Quaternion& u, const Bingham& noise) {
       const QuaternionSpan<double> drawn = next_particles_.view().subspan(begin, count);
       SamplingOptions o = noise_sampling;
       o.first_stream = b;
-      if (isotropic) sample_isotropic(noise, seed, next, o);  // the common process noise
+      if (isotropic_sampler) isotropic_sampler->sample(seed, next, o);  // the common process noise
       else sample(noise, seed, next, o);
-      multiply<double>(drawn, t, next);                                         // n o u
-      multiply<double>(drawn, particles_.view().subspan(begin, count), next);  // (n o u) o x
-      normalize<double>(drawn, next);
+      compose_normalized<double>(drawn, t, particles_.view().subspan(begin, count), next);  // (n o u) o x
     });
   });
   std::swap(posterior_, next_posterior_);

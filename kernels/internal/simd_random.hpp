@@ -129,6 +129,16 @@ inline xsimd::batch<double, A> uniform(Pcg32Batch<A>& rng) {
   return uniform_from_bits52<A>(rng.next52());
 }
 
+/// One coarser uniform per lane from a single generator step: (k + 1/2) 2^-32 + 2^-53 for the 32-bit
+/// output k (bits52 = k << 20 | 2^19), the midpoint of one of 2^32 equal cells, on the 2^-53 grid (so
+/// sincos_2pi's exact reduction holds) and in [2^-33, 1 - 2^-33]. For samplers whose law may be
+/// discretized at 2^-32 per uniform in exchange for half the generator work.
+template <class A>
+inline xsimd::batch<double, A> uniform32(Pcg32Batch<A>& rng) {
+  using U = xsimd::batch<std::uint64_t, A>;
+  return uniform_from_bits52<A>((rng.next32() << 20) | U(0x80000ULL));
+}
+
 /// (sin 2 pi u, cos 2 pi u) for u in [0, 1] on the 2^-53 grid (every uniform above). The range
 /// reduction is exact in u: k = nearest(4u), r = u - k/4 in [-1/8, 1/8] (exact: both are on the
 /// 2^-53 grid and |r| <= 1/8), x = 2 pi r in [-pi/4, pi/4] (one rounding, <= 9e-17), then Cephes'

@@ -120,6 +120,27 @@ void multiply(QuaternionInput<T> a, const QuaternionT<T>& b, MutableQuaternionSp
 }
 
 template <class T>
+void compose_normalized(QuaternionInput<T> a, const QuaternionT<T>& t, QuaternionInput<T> b, MutableQuaternionSpan<T> out) {
+  constexpr const char* f = "compose_normalized";
+  const std::size_t n = checked_pair<T>(f, a, "a", out);
+  simd::check_size(f, "b", simd::checked_size<T>(f, "b", b), "a", n);
+  simd::check_overlap(f, out, b, "b");
+  const auto pa = pointers(a), pb = pointers(b);
+  const std::array<const T*, 8> in = {pa[0], pa[1], pa[2], pa[3], pb[0], pb[1], pb[2], pb[3]};
+  const std::array<T, 8> pad = {1, 0, 0, 0, 1, 0, 0, 0};
+  const Batch<T> tw(t.w), tx(t.x), ty(t.y), tz(t.z), one(T(1));
+  simd::for_each_block<T, 8, 4>(n, in, pad, pointers(out), [&](const std::array<Batch<T>, 8>& x, Q4<T>& o) {
+    Q4<T> at;
+    hamilton<T>(x[0], x[1], x[2], x[3], tw, tx, ty, tz, at);
+    Q4<T> p;
+    hamilton<T>(at[0], at[1], at[2], at[3], x[4], x[5], x[6], x[7], p);
+    const Batch<T> inv =
+        one / xsimd::sqrt(xsimd::fma(p[0], p[0], xsimd::fma(p[1], p[1], xsimd::fma(p[2], p[2], p[3] * p[3]))));
+    for (std::size_t k = 0; k < 4; ++k) o[k] = p[k] * inv;
+  });
+}
+
+template <class T>
 void conjugate(QuaternionInput<T> in, MutableQuaternionSpan<T> out) {
   const std::size_t n = checked_pair<T>("conjugate", in, "in", out);
   simd::for_each_block<T, 4, 4>(n, pointers(in), kIdentityPad<T>, pointers(out),
@@ -236,6 +257,8 @@ void angular_distance_deg(const QuaternionT<T>& ref, QuaternionInput<T> b,
   template void multiply<T>(QuaternionInput<T>, const QuaternionT<T>&, MutableQuaternionSpan<T>); \
   template void conjugate<T>(QuaternionInput<T>, MutableQuaternionSpan<T>);                       \
   template void normalize<T>(QuaternionInput<T>, MutableQuaternionSpan<T>);                       \
+  template void compose_normalized<T>(QuaternionInput<T>, const QuaternionT<T>&, QuaternionInput<T>,        \
+                                      MutableQuaternionSpan<T>);                                            \
   template void rotate<T>(QuaternionInput<T>, ComponentInput<T>, ComponentInput<T>,               \
                           ComponentInput<T>, std::span<T>, ComponentOutput<T>,                    \
                           ComponentOutput<T>);                                                    \

@@ -89,13 +89,18 @@ std::uint32_t first_set_bits(std::uint32_t bits, std::size_t k) {
 }
 
 /// Appends the lanes set in `lanes` (bit j = lane j of the register), in lane order, at
-/// out[filled ...]; the caller guarantees filled + popcount(lanes) <= out.size(). AVX-512: one
+/// out[filled ...]; the caller guarantees filled + popcount(lanes) <= out.size(). All lanes: W plain
+/// stores per coordinate. Otherwise, AVX-512: one
 /// simd::compress_store (vcompresspd and a full-width store) per coordinate when the register fits
 /// in the span (lanes beyond the count are overwritten by later rounds or lie before the block's end,
 /// never past it); otherwise, and on other targets, lane by lane.
 void store_lanes(const std::array<D, 4>& q, std::uint32_t lanes, const MutableQuaternionSpan<double>& out,
                  std::size_t filled) {
   double* const dst[4] = {out.w.data(), out.x.data(), out.y.data(), out.z.data()};
+  if (lanes == (1u << W) - 1u && filled + W <= out.size()) {  // all accepted: plain stores
+    for (int i = 0; i < 4; ++i) q[i].store_unaligned(dst[i] + filled);
+    return;
+  }
   if constexpr (simd::has_compress_store<Arch>) {
     if (filled + W <= out.size()) {
       for (int i = 0; i < 4; ++i) simd::compress_store(q[i], lanes, dst[i] + filled);
@@ -331,24 +336,21 @@ BlockCounts exact_block(const ExactSetup& s, std::array<Rng, R>& rng,
 //            i.e. s ~ Gamma(3/2, lambda), mass M Gamma(3/2) lambda^-3/2;
 //   E_B(s) = e^{-lambda s0} s^1/2 (1 - s)^-1/2 on [0, 1]  (covers t on (s0, 1]),
 //            i.e. r uniform on S^3, mass e^{-lambda s0} B(3/2, 1/2) = e^{-lambda s0} pi / 2;
-// and a candidate is accepted with probability t / E = 1 / (M sqrt(1 - s) + e^{lambda (s - s0)}) (0 for
-// s > 1). s0 minimizes the total mass (acceptance ~0.99 for lambda >= 1000); where the uniform piece
-// alone (M = 0, s0 = 0: accepted with e^{-lambda s}) has less mass, it is used alone (small lambda). Piece A's Gamma(3/2)
-// is Gamma(2) Beta(3/2, 1/2) (beta-gamma algebra): lambda s = G (1 - y_w^2), G = -log(U_a U_b) and y
-// uniform on S^3, whose vector part then has the direction n; so sqrt(s) n = sqrt(G / lambda) y_vec.
-// Piece B takes r = y itself (w >= 0). Each candidate draws y (rho, u1, u2), U_a, U_b, the piece U_p
-// and U, in that order, in every lane.
-struct IsotropicSetup {
-  Eigen::Vector4d mode;
-  double lambda = 0;
-  double s0 = 0;
-  double m = 1;              // (1 - s0)^-1/2
-  double gamma_share = 1;    // mass_A / (mass_A + mass_B)
-};
-
-IsotropicSetup isotropic_setup(const Bingham& b) {
-  IsotropicSetup s;
-  s.mode = b.mode();
+// with total mass Z = mass_A + mass_B. s0 minimizes Z (acceptance ~0.99 for lambda >= 1000); where the
+// uniform piece alone (s0 = 0: accepted with e^{-lambda s}) has less mass, it is used alone (small
+// lambda). Piece A's Gamma(3/2) is Gamma(2) Beta(3/2, 1/2) (beta-gamma algebra): lambda s = G (1 - y_w^2)
+// with G ~ Gamma(2) (-log of two uniforms' product) and y uniform on S^3, whose vector part then has
+// the direction n; so sqrt(s) n = sqrt(G / lambda) y_vec.
+// Piece B takes r = y itself (w >= 0). The piece is chosen by U_a (A iff U_a < mass_A / (mass_A +
+// mass_B), and then U_a / that share is uniform on (0, 1) and goes into G). A candidate accepts on
+// its own piece's side of s0 only: A on [0, s0] with t / E_A, B on (s0, 1] with t / E_B (the proposal
+// density is (E_A + E_B) / Z either way, so the accepted one is t / Z, the acceptance that of the
+// summed envelope, and A's test needs no exp). Each candidate draws y (rho, u1, u2), U_a, U_b and U,
+// in that order, in every lane, each a 32-bit uniform (simd::uniform32, one generator step): the law
+// is exact up to that discretization of the six uniforms (cells of 2^-32).
+IsotropicEnvelope isotropic_envelope(const Bingham& b) {
+  IsotropicEnvelope s;
+  for (int i = 0; i < 4; ++i) s.mode[static_cast<std::size_t>(i)] = b.mode()[i];
   s.lambda = -b.kappa()[0];
   const double mass_gamma = std::sqrt(std::numbers::pi) / 2 * std::pow(s.lambda, -1.5);  // Gamma(3/2) lambda^-3/2
   const double mass_uniform = std::numbers::pi / 2;                                      // B(3/2, 1/2)
@@ -378,42 +380,42 @@ IsotropicSetup isotropic_setup(const Bingham& b) {
   const double mass_a = m * mass_gamma, mass_b = std::exp(-s.lambda * s0) * mass_uniform;
   if (mass_a + mass_b < mass_uniform) {
     s.s0 = s0;
-    s.m = m;
     s.gamma_share = mass_a / (mass_a + mass_b);
   } else {
     // The uniform piece alone (s0 = 0 covers all of t; accepted with e^{-lambda s}) has less mass.
     s.s0 = 0;
-    s.m = 0;
     s.gamma_share = 0;
   }
   return s;
 }
 
-BlockCounts isotropic_block(const IsotropicSetup& s, std::array<Rng, R>& rng, const MutableQuaternionSpan<double>& out) {
+BlockCounts isotropic_block(const IsotropicEnvelope& s, std::array<Rng, R>& rng, const MutableQuaternionSpan<double>& out) {
   const std::size_t n = out.size();
-  const D lambda(s.lambda), inv_lambda(1 / s.lambda), s0(s.s0), m(s.m), share(s.gamma_share), one(1.0), zero(0.0);
+  const D lambda(s.lambda), inv_lambda(1 / s.lambda), s0(s.s0), cap(1 - s.s0), share(s.gamma_share),
+      log_share(s.gamma_share > 0 ? std::log(s.gamma_share) : 0.0), one(1.0), zero(0.0);
   const std::array<D, 4> mode = {D(s.mode[0]), D(s.mode[1]), D(s.mode[2]), D(s.mode[3])};
   std::size_t filled = 0;
   std::uint64_t proposals = 0;
   while (filled < n) {
     for (std::size_t r = 0; r < R && filled < n; ++r) {
-      const simd::Sphere3Point<Arch> y = simd::sphere3(rng[r]);
-      const D ua = simd::uniform(rng[r]), ub = simd::uniform(rng[r]);
-      const D up = simd::uniform(rng[r]), u = simd::uniform(rng[r]);
-      const D a = xsimd::sqrt(y.rho), c = xsimd::sqrt(y.one_minus_rho);
-      const D yw = xsimd::abs(a * y.cos1);
-      const std::array<D, 3> yv = {a * y.sin1, c * y.cos2, c * y.sin2};
+      const D rho = simd::uniform32(rng[r]), u1 = simd::uniform32(rng[r]), u2 = simd::uniform32(rng[r]);
+      const simd::Sphere3Point<Arch> y = simd::sphere3_from_uniforms<Arch>(rho, u1, u2);
+      const D ua = simd::uniform32(rng[r]), ub = simd::uniform32(rng[r]), u = simd::uniform32(rng[r]);
       const D one_minus_yw2 = xsimd::fma(y.rho * y.sin1, y.sin1, y.one_minus_rho);  // 1 - y_w^2
-      const D g = -xsimd::log(ua * ub);                                               // Gamma(2)
-      const auto gamma_piece = up < share;
-      const D s_gamma = g * one_minus_yw2 * inv_lambda;
-      const D sv = xsimd::select(gamma_piece, s_gamma, one_minus_yw2);
-      const D scale = xsimd::select(gamma_piece, xsimd::sqrt(g * inv_lambda), one);
-      const D rw = xsimd::select(gamma_piece, xsimd::sqrt(xsimd::max(one - sv, zero)), yw);
-      const D bound = xsimd::fma(m, xsimd::sqrt(xsimd::max(one - sv, zero)), xsimd::exp(lambda * (sv - s0)));
-      const auto accept = (sv <= one) & (u * bound < one);
-      // x = m o r, r = (rw, scale * yv): the Hamilton product with the mode on the left.
-      const D r1 = scale * yv[0], r2 = scale * yv[1], r3 = scale * yv[2];
+      // The piece from U_a: A if U_a < share, and then U_a / share is uniform again (G uses it).
+      const auto gamma_piece = ua < share;
+      // Piece A scales y's vector part by sqrt(G / lambda), G = -log(U_a / share U_b) ~ Gamma(2);
+      // piece B keeps y.
+      const D scale2 = xsimd::select(gamma_piece, (log_share - xsimd::log(ua * ub)) * inv_lambda, one);
+      const D sv = scale2 * one_minus_yw2;
+      const D a = xsimd::sqrt(scale2 * y.rho), c = xsimd::sqrt(scale2 * y.one_minus_rho);
+      const D rw = xsimd::select(gamma_piece, xsimd::sqrt(xsimd::max(one - sv, zero)), xsimd::abs(a * y.cos1));
+      // A: U < t / E_A = sqrt((1 - s0) / (1 - s)) on [0, s0]; B: U < t / E_B = e^{-lambda (s - s0)} on (s0, 1].
+      auto accept = gamma_piece & (sv <= s0) & (u * u * (one - sv) < cap);
+      if (const auto uniform_piece = !gamma_piece; xsimd::any(uniform_piece))
+        accept = accept | (uniform_piece & (sv > s0) & (u < xsimd::exp(lambda * (s0 - sv))));
+      // x = m o r, r = (rw, a sin1, c cos2, c sin2): the Hamilton product with the mode on the left.
+      const D r1 = a * y.sin1, r2 = c * y.cos2, r3 = c * y.sin2;
       const std::array<D, 4> x = {
           xsimd::fma(mode[0], rw, -xsimd::fma(mode[1], r1, xsimd::fma(mode[2], r2, mode[3] * r3))),
           xsimd::fma(mode[0], r1, xsimd::fma(mode[1], rw, xsimd::fms(mode[2], r3, mode[3] * r2))),
@@ -504,19 +506,28 @@ SamplingSummary sample(const Bingham& b, std::uint64_t seed, MutableQuaternionSp
 
 bool is_isotropic(const Bingham& b) { return b.kappa()[0] == b.kappa()[2] && b.kappa()[0] < 0; }
 
-SamplingSummary sample_isotropic(const Bingham& b, std::uint64_t seed, MutableQuaternionSpan<double> out,
-                                 const SamplingOptions& options) {
+IsotropicSampler::IsotropicSampler(const Bingham& b) {
   if (!is_isotropic(b))
     throw std::invalid_argument("sample_isotropic: K = (" + std::to_string(b.kappa()[0]) + ", " +
                                 std::to_string(b.kappa()[1]) + ", " + std::to_string(b.kappa()[2]) +
                                 ") is not isotropic (expected k1 = k2 = k3 < 0)");
+  envelope_ = isotropic_envelope(b);
+}
+
+SamplingSummary IsotropicSampler::sample(std::uint64_t seed, MutableQuaternionSpan<double> out,
+                                         const SamplingOptions& options) const {
   check_sampling_call(out, options);
   SamplingOptions o = options;
   o.method = SamplingMethod::exact;
-  return run_blocks(isotropic_setup(b), seed, out, o,
-                    [](const IsotropicSetup& s, std::array<Rng, R>& rng, const MutableQuaternionSpan<double>& block_out) {
+  return run_blocks(envelope_, seed, out, o,
+                    [](const IsotropicEnvelope& s, std::array<Rng, R>& rng, const MutableQuaternionSpan<double>& block_out) {
                       return isotropic_block(s, rng, block_out);
                     });
+}
+
+SamplingSummary sample_isotropic(const Bingham& b, std::uint64_t seed, MutableQuaternionSpan<double> out,
+                                 const SamplingOptions& options) {
+  return IsotropicSampler(b).sample(seed, out, options);
 }
 
 QuaternionArray<double> sample(const Bingham& b, std::size_t n, std::uint64_t seed,

@@ -61,6 +61,13 @@ void multiply(const QuaternionT<T>& a, QuaternionInput<T> b, MutableQuaternionSp
 template <class T>
 void multiply(QuaternionInput<T> a, const QuaternionT<T>& b, MutableQuaternionSpan<T> out);
 
+/// out[i] = p / |p| with p = (a[i] o t) o b[i]: a sample, a fixed rotation and a state composed and
+/// renormalized in one pass (the SMC prediction n o u o x). The products as multiply's; the
+/// normalization multiplies by one reciprocal (1 / |p|): within 4 eps_T of unit norm, each component
+/// within 3 eps_T of p / |p|. out may be a or b (in place).
+template <class T>
+void compose_normalized(QuaternionInput<T> a, const QuaternionT<T>& t, QuaternionInput<T> b, MutableQuaternionSpan<T> out);
+
 /// out[i] = in[i]* = (w, -x, -y, -z). Exact.
 template <class T>
 void conjugate(QuaternionInput<T> in, MutableQuaternionSpan<T> out);

@@ -43,6 +43,7 @@
 #include "bmm/kernels/soa.hpp"
 #include "bmm/models/bingham.hpp"
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -121,6 +122,30 @@ inline constexpr double kIsotropicSamplerMaxKappa = -30;
 /// std::invalid_argument if `b` is not isotropic, and as `sample` does. No heap allocation.
 SamplingSummary sample_isotropic(const Bingham& b, std::uint64_t seed, MutableQuaternionSpan<double> out,
                                  const SamplingOptions& options = {});
+
+/// The envelope of sample_isotropic's sampler for one Bingham (sampling.cpp): the mode, lambda = -k,
+/// the split s0 of the two pieces and the share of the Gamma piece (0: the uniform piece alone).
+struct IsotropicEnvelope {
+  std::array<double, 4> mode{1, 0, 0, 0};
+  double lambda = 1;
+  double s0 = 0;
+  double gamma_share = 0;
+};
+
+/// sample_isotropic with its envelope computed once, for callers that draw many blocks of one
+/// noise (the SMC prediction draws block by block in parallel tasks). sample() equals
+/// sample_isotropic(b, ...) sample for sample.
+class IsotropicSampler {
+ public:
+  /// Throws std::invalid_argument if `b` is not isotropic.
+  explicit IsotropicSampler(const Bingham& b);
+  /// As sample_isotropic (the same checks; no heap allocation).
+  SamplingSummary sample(std::uint64_t seed, MutableQuaternionSpan<double> out, const SamplingOptions& options = {}) const;
+  const IsotropicEnvelope& envelope() const { return envelope_; }
+
+ private:
+  IsotropicEnvelope envelope_;
+};
 
 /// Convenience: n samples in a new array.
 QuaternionArray<double> sample(const Bingham& b, std::size_t n, std::uint64_t seed,
