@@ -117,7 +117,8 @@ inline constexpr double kIsotropicSamplerMaxKappa = -30;
 /// Exact i.i.d. samples of an isotropic Bingham (K = k (1, 1, 1), k < 0; any V), the common process
 /// noise of a moving object, by the dedicated sampler of sampling.cpp: x = m o r with the angle part
 /// of r from a Gamma(3/2) / uniform-on-S^3 mixture envelope, acceptance ~0.99 at k <= -1000 (the
-/// general exact sampler's tends to 0.447). Same block and stream rules as `sample` (its own draws:
+/// general exact sampler's tends to 0.447). Its uniforms have 32 random bits (the general sampler's
+/// 52): exact up to that discretization. Same block and stream rules as `sample` (its own draws:
 /// the samples differ from `sample`'s for the same seed); options.method is not used. Throws
 /// std::invalid_argument if `b` is not isotropic, and as `sample` does. No heap allocation.
 SamplingSummary sample_isotropic(const Bingham& b, std::uint64_t seed, MutableQuaternionSpan<double> out,
