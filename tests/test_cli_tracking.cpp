@@ -256,11 +256,13 @@ TEST_CASE("synth --motion: bad flags exit 2 and write nothing") {
   check_fails(dir, {"synth", "valve", "--out-dir", out, "--process-kappa", "-100"}, kSynthError,
               {"--process-kappa", "--motion"});
   check_fails(dir, {"synth", "valve", "--out-dir", out, "--motion", "spin", "--step-deg", "10,5"}, kSynthError,
-              {"--step-deg", "MIN <= MAX"});
+              {"--step-deg 10,5", "0 <= min <= max <= 180"});
   check_fails(dir, {"synth", "valve", "--out-dir", out, "--motion", "spin", "--step-deg", "10"}, kSynthError,
               {"--step-deg", "expected 2"});
   check_fails(dir, {"synth", "valve", "--out-dir", out, "--motion", "spin", "--process-kappa", "1"}, kSynthError,
-              {"--process-kappa", "must be in"});
+              {"--process-kappa 1", "must be 0 (none) or in"});
+  check_fails(dir, {"synth", "valve", "--out-dir", out, "--motion", "spin", "--process-kappa", "0"}, kSynthError,
+              {"--process-kappa: 0 would be no process noise"});
   check_fails(dir, {"synth", "bunny", "--out-dir", out, "--motion", "spin"}, kSynthError,
               {"--motion", "valve, control and filter only"});
   CHECK(!fs::exists(out));

@@ -298,18 +298,21 @@ MotionOptions parse_motion(const SynthArgs& args) {
   if (args.motion == "spin") m.kind = MotionKind::spin;
   else if (args.motion == "tumble") m.kind = MotionKind::tumble;
   else throw std::invalid_argument("--motion: '" + args.motion + "' is not one of spin, tumble");
+  // The ranges are MotionOptions::validate's; checked after each flag so that the message names it.
+  const auto check = [&](const std::string& flag) {
+    if (const std::string e = m.validate(); !e.empty()) throw std::invalid_argument(flag + ": " + e);
+  };
   if (!args.step_deg.empty()) {
     const std::vector<double> a = parse_numbers(args.step_deg, 2, "--step-deg");
-    if (!(a[0] >= 0 && a[0] <= a[1] && a[1] <= 180))
-      throw std::invalid_argument("--step-deg: " + args.step_deg + " must be MIN,MAX with 0 <= MIN <= MAX <= 180 (degrees)");
     m.min_step_deg = a[0];
     m.max_step_deg = a[1];
+    check("--step-deg " + args.step_deg);
   }
   if (!args.process_kappa.empty()) {
     m.process_kappa = parse_numbers(args.process_kappa, 1, "--process-kappa")[0];
-    if (!(m.process_kappa < 0 && m.process_kappa >= kMinConcentration))
-      throw std::invalid_argument("--process-kappa: " + args.process_kappa + " must be in [" +
-                                  format_number(kMinConcentration) + ", 0)");
+    if (m.process_kappa == 0)
+      throw std::invalid_argument("--process-kappa: 0 would be no process noise (leave the flag out); expected < 0");
+    check("--process-kappa " + args.process_kappa);
   }
   return m;
 }
