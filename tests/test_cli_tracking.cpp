@@ -221,6 +221,65 @@ TEST_CASE("synth --motion writes u columns and a per-view truth that follow x_t 
   }
 }
 
+TEST_CASE("synth bunny --motion: each camera sees x_i from its direction, and fuse tracks the moving bunny") {
+  TempDir dir;
+  const std::string out = dir.file("moving"), still = dir.file("still");
+  bmm_ok(dir, {"synth", "bunny", "--out-dir", out, "--motion", "tumble", "--sequences", "4", "--seed", "6"});
+  bmm_ok(dir, {"synth", "bunny", "--out-dir", still, "--sequences", "4", "--seed", "6"});
+  const nlohmann::json truth = nlohmann::json::parse(read_file(out + "/truth.json"));
+  CHECK(truth["generator"]["motion"]["kind"] == "tumble");
+  const auto json_q = [](const nlohmann::json& j) {
+    return Quaternion{j[0].get<double>(), j[1].get<double>(), j[2].get<double>(), j[3].get<double>()};
+  };
+  double tracked_sum = 0, static_sum = 0;
+  std::size_t counted = 0;
+  for (std::size_t s = 0; s < 4; ++s) {
+    const std::string name = "seq_0" + std::to_string(s);
+    const bmm::io::ViewSequence seq = bmm::io::read_view_sequence_csv(out + "/" + name + ".csv");
+    const bmm::io::ViewSequence fixed = bmm::io::read_view_sequence_csv(still + "/" + name + ".csv");
+    const bmm::io::RotationSequence x = bmm::io::read_rotation_sequence_csv(out + "/" + name + "_truth.csv");
+    const nlohmann::json& entry = truth["sequences"][s];
+    CHECK(entry["truth_file"] == name + "_truth.csv");
+    REQUIRE(seq.motions.size() == 20);
+    REQUIRE(x.size() == 20);
+    CHECK(seq.probabilities == fixed.probabilities);  // the static sequence's classifier outputs
+    for (std::size_t i = 0; i < 20; ++i) {
+      const nlohmann::json& v = entry["views"][i];
+      const Eigen::Vector3d d(v["direction"][0].get<double>(), v["direction"][1].get<double>(), v["direction"][2].get<double>());
+      // The camera looks at the object from d: -R_cam e_z = R_{x_i} d.
+      const Eigen::Vector3d c = -seq.cameras[i].rotate(Eigen::Vector3d::UnitZ());
+      CHECK((c - x.orientations[i].rotate(d)).norm() < 1e-12);
+      CHECK(angle_deg(json_q(v["orientation"]), x.orientations[i]) < 1e-9);
+      if (i > 0) CHECK(angle_deg(x.orientations[i], seq.motions[i] * x.orientations[i - 1]) < 1e-9);
+    }
+    const std::string directions = out + "/directions.csv", seq_path = out + "/" + name + ".csv";
+    const std::string truth_path = out + "/" + name + "_truth.csv";
+    const std::vector<Estimate> tracked = parse_csv(
+        bmm_ok(dir, {"fuse", seq_path, "--model", "views", "--directions", directions, "--filter", "mr", "--truth-file",
+                     truth_path}),
+        true);
+    bmm::io::ViewSequence unmoved = seq;  // the same views without the motion columns
+    unmoved.motions.clear();
+    const std::string unmoved_path = dir.file(name + "_static.csv");
+    bmm::io::write_view_sequence_csv(fs::path(unmoved_path), unmoved);
+    const std::vector<Estimate> lagging = parse_csv(
+        bmm_ok(dir, {"fuse", unmoved_path, "--model", "views", "--directions", directions, "--filter", "mr", "--truth-file",
+                     truth_path}),
+        true);
+    for (std::size_t i = 10; i < 20; ++i) {
+      tracked_sum += tracked[i].error_deg;
+      static_sum += lagging[i].error_deg;
+      ++counted;
+    }
+  }
+  // The moving object's views fused with the motion: near the truth; the same views fused as if the
+  // object stood still (the file without the u columns) fall far behind.
+  const double tracked_mean = tracked_sum / static_cast<double>(counted), static_mean = static_sum / static_cast<double>(counted);
+  MESSAGE("moving bunny, views 10-19 of 4 sequences, M+R: tracked " << tracked_mean << " deg, static " << static_mean << " deg");
+  CHECK(tracked_mean < 15.0);
+  CHECK(static_mean > 2 * tracked_mean);
+}
+
 TEST_CASE("synth --process-kappa: the implied process noise has the Bingham's second moment") {
   // n_t = x_t o x_(t-1)* o u_t* for 2000 views; E[1 - (n . 1)^2] = 3 m_1 for n ~ B(KP (1,1,1), I),
   // m_1 = d log F / d k_1 (the normalizer's, independent of the sampler). Critical value: 5 standard
@@ -263,7 +322,7 @@ TEST_CASE("synth --motion: bad flags exit 2 and write nothing") {
               {"--process-kappa 1", "must be 0 (none) or in"});
   check_fails(dir, {"synth", "valve", "--out-dir", out, "--motion", "spin", "--process-kappa", "0"}, kSynthError,
               {"--process-kappa: 0 would be no process noise"});
-  check_fails(dir, {"synth", "bunny", "--out-dir", out, "--motion", "spin"}, kSynthError,
-              {"--motion", "valve, control and filter only"});
+  check_fails(dir, {"synth", "bunny", "--out-dir", out, "--motion", "roll"}, kSynthError, {"--motion", "'roll'"});
+  check_fails(dir, {"synth", "mug", "--out-dir", out, "--step-deg", "5,10"}, kSynthError, {"--step-deg", "--motion"});
   CHECK(!fs::exists(out));
 }

@@ -4,7 +4,8 @@
 //   valve|control|filter   DIR/sequence.csv (view,w,x,y,z), DIR/truth.json; with --motion (a moving
 //                          object) sequence.csv adds u_w,u_x,u_y,u_z and DIR/truth.csv (view,w,x,y,z)
 //                          holds the true orientation of every view
-//   bunny|mug              DIR/directions.csv (x,y,z), DIR/seq_00.csv ... (view,cam_w,...,p_27), DIR/truth.json
+//   bunny|mug              DIR/directions.csv (x,y,z), DIR/seq_00.csv ... (view,cam_w,...,p_27), DIR/truth.json;
+//                          with --motion each sequence adds the u columns and DIR/seq_00_truth.csv ...
 //
 // All files or none. Everything is generated and formatted in memory first; then every file is
 // written to a temporary DIR/.NAME.tmp-PID. Once all are written they are installed one by one: an
@@ -71,6 +72,15 @@ using OrderedJson = nlohmann::ordered_json;
 OrderedJson quaternion_json(const Quaternion& q) { return OrderedJson::array({q.w, q.x, q.y, q.z}); }
 OrderedJson vector_json(const Eigen::Vector3d& v) { return OrderedJson::array({v.x(), v.y(), v.z()}); }
 
+OrderedJson motion_json(const MotionOptions& motion) {
+  OrderedJson m;
+  m["kind"] = motion.kind == MotionKind::spin ? "spin" : "tumble";
+  m["min_step_deg"] = motion.min_step_deg;
+  m["max_step_deg"] = motion.max_step_deg;
+  m["process_kappa"] = motion.process_kappa;
+  return m;
+}
+
 std::vector<OutputFile> rotation_files(RotationObject object, const RotationExperimentOptions& o,
                                        const RotationExperiment& e, const std::string& group_name) {
   io::RotationSequence sequence;
@@ -106,14 +116,7 @@ std::vector<OutputFile> rotation_files(RotationObject object, const RotationExpe
   g["late_flips"] = o.late_flips;
   g["late_views"] = o.late_views;
   const bool moving = o.motion.kind != MotionKind::none;
-  if (moving) {
-    OrderedJson m;
-    m["kind"] = o.motion.kind == MotionKind::spin ? "spin" : "tumble";
-    m["min_step_deg"] = o.motion.min_step_deg;
-    m["max_step_deg"] = o.motion.max_step_deg;
-    m["process_kappa"] = o.motion.process_kappa;
-    g["motion"] = std::move(m);
-  }
+  if (moving) g["motion"] = motion_json(o.motion);
   truth["generator"] = std::move(g);
   OrderedJson measurements = OrderedJson::array();
   for (std::size_t t = 0; t < e.measurements.size(); ++t) {
@@ -163,6 +166,7 @@ std::vector<OutputFile> view_files(ViewObject object, const ViewExperimentOption
   g["concentration"] = o.concentration;
   g["min_training_separation_deg"] = o.min_training_separation_deg;
   g["probability_floor"] = o.probability_floor;
+  if (o.motion.kind != MotionKind::none) g["motion"] = motion_json(o.motion);
   truth["generator"] = std::move(g);
   OrderedJson sequences = OrderedJson::array();
   const std::size_t D = e.training_directions.size();
@@ -181,10 +185,26 @@ std::vector<OutputFile> view_files(ViewObject object, const ViewExperimentOption
       v["nearest"] = seq.nearest[i];
       views.push_back(std::move(v));
     }
+    const bool moving = !seq.truths.empty();
+    if (moving) {
+      out.motions = seq.motions;
+      for (std::size_t i = 0; i < seq.size(); ++i) {
+        views[i]["orientation"] = quaternion_json(seq.truths[i]);
+        views[i]["step_deg"] = angular_distance_deg(seq.motions[i], Quaternion{});
+      }
+    }
     const std::string name = sequence_file_name(s, e.sequences.size());
     files.push_back({name, io::format_view_sequence_csv(out)});
     OrderedJson entry;
     entry["file"] = name;
+    if (moving) {
+      io::RotationSequence truths;
+      truths.views = out.views;
+      truths.orientations = seq.truths;
+      const std::string truth_name = name.substr(0, name.size() - 4) + "_truth.csv";  // seq_00_truth.csv
+      files.push_back({truth_name, io::format_rotation_sequence_csv(truths)});
+      entry["truth_file"] = truth_name;
+    }
     entry["orientation"] = quaternion_json(seq.truth);
     entry["views"] = std::move(views);
     sequences.push_back(std::move(entry));
@@ -388,16 +408,15 @@ void run_synth(const SynthArgs& args) {
       if (!value->empty())
         throw std::invalid_argument(std::string(flag) + " applies to valve, control and filter only (" + args.object +
                                     " has view-classification outputs, not rotation noise)");
-    for (const auto& [value, flag] : {std::pair{&args.motion, "--motion"}, std::pair{&args.step_deg, "--step-deg"},
-                                      std::pair{&args.process_kappa, "--process-kappa"}})
-      if (!value->empty())
-        throw std::invalid_argument(std::string(flag) + " applies to valve, control and filter only (moving objects are "
-                                    "generated as rotation sequences)");
+    if (!args.symmetry_group.empty())
+      throw std::invalid_argument("--symmetry-group applies to filter only (the symmetric object; " + args.object +
+                                  " is seen by a view classifier)");
     const ViewObject object = args.object == "bunny" ? ViewObject::bunny : ViewObject::mug;
     ViewExperimentOptions o = paper_view_options(object);
     o.seed = seed;
     if (!args.views.empty()) o.views = count_flag(args.views, "--views", kMaxViews);
     if (!args.sequences.empty()) o.sequences = count_flag(args.sequences, "--sequences", kMaxSequences);
+    o.motion = parse_motion(args);
     check_memory("synth", synth_memory({true, o.views, o.sequences}));
     const ViewExperiment e = generate_view_experiment(o);
     files = view_files(object, o, e);
@@ -448,9 +467,9 @@ void add_synth_command(CLI::App& app, Commands& commands) {
                   "--noise heavy: FACTOR, the outlier views' sigma over the others', in [1, 20] (default 5)")
       ->type_name("FACTOR");
   cmd->add_option("--motion", args->motion,
-                  "valve/control/filter: a moving object, x_t = n_t o u_t o x_{t-1}: spin (about one random axis) or "
-                  "tumble (a new random axis each view); sequence.csv gets the u_w,u_x,u_y,u_z columns and truth.csv "
-                  "the true orientation of every view")
+                  "a moving object, x_t = n_t o u_t o x_{t-1}: spin (about one random axis) or tumble (a new random "
+                  "axis each view); the sequences get the u_w,u_x,u_y,u_z columns and a truth per view (valve, control, "
+                  "filter: truth.csv; bunny, mug: seq_XX_truth.csv per sequence)")
       ->type_name("spin|tumble");
   cmd->add_option("--step-deg", args->step_deg,
                   "--motion: the angle of u_t, uniform in [MIN, MAX] degrees (default 5,15)")
@@ -464,7 +483,7 @@ void add_synth_command(CLI::App& app, Commands& commands) {
                   "group; truth.json lists the group's rotations and each view's flip_element")
       ->type_name("GROUP");
   cmd->footer("Files (docs/formats.md): valve/control/filter: sequence.csv, truth.json (with --motion also truth.csv); bunny/mug: directions.csv, "
-              "seq_00.csv ..., truth.json. All or none: the files are written to temporaries, then installed with "
+              "seq_00.csv ..., truth.json (with --motion also seq_00_truth.csv ...). All or none: the files are written to temporaries, then installed with "
               "the old ones kept aside until all are in place; on an error DIR is left as it was. A JSON summary "
               "(files, truth) goes to stdout.");
   commands.push_back({cmd, [args] { run_synth(*args); }});

@@ -107,6 +107,34 @@ RotationExperimentOptions paper_rotation_options(RotationObject object) {
   return o;
 }
 
+void synthetic::motion_path(const MotionOptions& motion, const Quaternion& start, std::size_t n, RandomStream& path_rng,
+                 RandomStream& noise_seed_rng, std::vector<Quaternion>& truths, std::vector<Quaternion>& motions) {
+  const auto axis_from = [](RandomStream& r) {
+    Eigen::Vector3d a;
+    do {
+      for (int i = 0; i < 3; ++i) a[i] = r.normal();
+    } while (!(a.norm() > 1e-6));
+    return a.normalized();
+  };
+  const Eigen::Vector3d spin_axis = axis_from(path_rng);
+  QuaternionArray<double> noise(n > 1 ? n - 1 : 0);
+  if (motion.process_kappa != 0 && n > 1) {
+    const auto noise_seed = static_cast<std::uint64_t>(noise_seed_rng.uniform() * 0x1p53);
+    sample(gaussian_noise(motion.process_kappa), noise_seed, noise.mutable_view());
+  }
+  truths.assign(1, start);
+  motions.assign(1, Quaternion{});
+  for (std::size_t t = 1; t < n; ++t) {
+    const Eigen::Vector3d a = motion.kind == MotionKind::tumble ? axis_from(path_rng) : spin_axis;
+    const double theta = motion.min_step_deg + (motion.max_step_deg - motion.min_step_deg) * path_rng.uniform();
+    const Quaternion u = rotation_about(a, theta * kDegree);
+    Quaternion x = u * truths.back();
+    if (motion.process_kappa != 0) x = noise.view()[t - 1] * x;
+    motions.push_back(u);
+    truths.push_back(positive_w(x.normalized()));
+  }
+}
+
 RotationExperiment generate_rotation_experiment(const RotationExperimentOptions& options) {
   if (const std::string e = options.validate(); !e.empty()) throw std::invalid_argument(e);
   const std::size_t n = options.views;
@@ -161,34 +189,9 @@ RotationExperiment generate_rotation_experiment(const RotationExperimentOptions&
   }
 
   // The moving object's path x_t = n_t o u_t o x_{t-1}.
-  const MotionOptions& motion = options.motion;
-  if (motion.kind != MotionKind::none) {
-    RandomStream rng(options.seed, streams + kMotionStream);
-    const auto axis_from = [](RandomStream& r) {
-      Eigen::Vector3d a;
-      do {
-        for (int i = 0; i < 3; ++i) a[i] = r.normal();
-      } while (!(a.norm() > 1e-6));
-      return a.normalized();
-    };
-    Eigen::Vector3d spin_axis = axis_from(rng);
-    QuaternionArray<double> noise(n > 1 ? n - 1 : 0);
-    if (motion.process_kappa != 0 && n > 1) {
-      RandomStream seed_rng(options.seed, streams + kProcessNoiseStream);
-      const auto noise_seed = static_cast<std::uint64_t>(seed_rng.uniform() * 0x1p53);
-      sample(gaussian_noise(motion.process_kappa), noise_seed, noise.mutable_view());
-    }
-    out.truths.assign(1, out.truth);
-    out.motions.assign(1, Quaternion{});
-    for (std::size_t t = 1; t < n; ++t) {
-      const Eigen::Vector3d a = motion.kind == MotionKind::tumble ? axis_from(rng) : spin_axis;
-      const double theta = motion.min_step_deg + (motion.max_step_deg - motion.min_step_deg) * rng.uniform();
-      const Quaternion u = rotation_about(a, theta * kDegree);
-      Quaternion x = u * out.truths.back();
-      if (motion.process_kappa != 0) x = noise.view()[t - 1] * x;
-      out.motions.push_back(u);
-      out.truths.push_back(positive_w(x.normalized()));
-    }
+  if (options.motion.kind != MotionKind::none) {
+    RandomStream path_rng(options.seed, streams + kMotionStream), seed_rng(options.seed, streams + kProcessNoiseStream);
+    motion_path(options.motion, out.truth, n, path_rng, seed_rng, out.truths, out.motions);
   }
 
   RandomStream noise_rng(options.seed, streams + kNoiseStream);

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <numbers>
 #include <string>
+#include <vector>
 
 namespace bmm::synthetic {
 
@@ -20,7 +21,8 @@ constexpr double kDegree = kPi / 180;
 
 // Stream numbers of the seed (documented in the header).
 constexpr std::uint64_t kTruthStream = 0, kNoiseStream = 1, kFlipStream = 2, kOutlierStream = 3, kMotionStream = 4,
-                        kProcessNoiseStream = 5, kViewStreamBase = 1000;
+                        kProcessNoiseStream = 5, kViewStreamBase = 1000, kViewMotionStreamBase = 1ULL << 30,
+                        kViewProcessNoiseStreamBase = 3ULL << 29;
 
 // Uniform on SO(3): a standard normal 4-vector, normalized (isotropic on S^3), sign fixed to w >= 0.
 inline Quaternion uniform_rotation(RandomStream& rng) {
@@ -39,6 +41,13 @@ inline Quaternion rotation_about(const Eigen::Vector3d& unit_axis, double angle)
 }
 
 inline Quaternion positive_w(const Quaternion& q) { return q.w < 0 ? -q : q; }
+
+// A moving object's path (synthetic.hpp, "Moving objects"): x_0 = start, x_t = n_t o u_t o x_{t-1}
+// for t < n into `truths` (w >= 0) and u_t into `motions` (u_0 = identity). The spin axis, then per
+// view the tumble axis and theta_t, come from `path_rng`; the seed of the one bmm::sample call that
+// draws n_1..n_{n-1} from `noise_seed_rng` (not drawn without process noise).
+void motion_path(const MotionOptions& motion, const Quaternion& start, std::size_t n, RandomStream& path_rng,
+                 RandomStream& noise_seed_rng, std::vector<Quaternion>& truths, std::vector<Quaternion>& motions);
 
 inline std::string check_axis(const Eigen::Vector3d& axis, const char* name) {
   if (!is_direction(axis))

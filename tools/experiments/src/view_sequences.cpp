@@ -84,6 +84,10 @@ std::string ViewExperimentOptions::validate() const {
   if (object_stream >> 32) return who + "object_stream = " + std::to_string(object_stream) + " must be < 2^32";
   // Sequence streams must not run into the next object's.
   if (sequences > (std::uint64_t{1} << 32) - 1000) return who + "sequences = " + std::to_string(sequences) + " is too many";
+  if (std::string e = motion.validate(); !e.empty()) return who + e;
+  // A moving sequence's path and noise streams (2^30 + s, 3 2^29 + s) must not meet the views' (1000 + s).
+  if (motion.kind != MotionKind::none && sequences > (std::uint64_t{1} << 29) - 1000)
+    return who + "sequences = " + std::to_string(sequences) + " is too many for a moving object (at most 2^29 - 1000)";
   return {};
 }
 
@@ -143,6 +147,12 @@ ViewExperiment generate_view_experiment(const ViewExperimentOptions& options) {
     RandomStream rng(options.seed, (options.object_stream << 32) + kViewStreamBase + s);
     SyntheticViewSequence& seq = out.sequences[s];
     seq.truth = uniform_rotation(rng);
+    if (options.motion.kind != MotionKind::none) {
+      const std::uint64_t streams = options.object_stream << 32;
+      RandomStream path_rng(options.seed, streams + kViewMotionStreamBase + s),
+          seed_rng(options.seed, streams + kViewProcessNoiseStreamBase + s);
+      motion_path(options.motion, seq.truth, options.views, path_rng, seed_rng, seq.truths, seq.motions);
+    }
     seq.directions.resize(options.views);
     seq.nearest.resize(options.views);
     seq.cameras.resize(options.views);
@@ -166,7 +176,8 @@ ViewExperiment generate_view_experiment(const ViewExperimentOptions& options) {
       seq.directions[i] = d;
       seq.nearest[i] = nearest;
 
-      const Eigen::Vector3d c = seq.truth.rotate(d);  // world direction object -> camera, R_q d
+      // World direction object -> camera, R_q d (R_{x_i} d for a moving object).
+      const Eigen::Vector3d c = (seq.truths.empty() ? seq.truth : seq.truths[i]).rotate(d);
       const double roll = 2 * kPi * rng.uniform();
       seq.cameras[i] = positive_w(shortest_arc(Eigen::Vector3d::UnitZ(), -c) * rotation_about(Eigen::Vector3d::UnitZ(), roll));
 

@@ -62,7 +62,10 @@
 // process noise, a Bingham sample with K = KP (1, 1, 1) and mode identity (bmm::sample, exact), or the
 // identity when process_kappa is 0. The measurements are those above with x_t for q: z_t = w_t o x_t o s_t.
 // Streams: + 4 the motion (the spin axis, then per view its axis for tumble and theta_t), + 5 the
-// seed of the one bmm::sample call that draws n_1..n_{views-1}.
+// seed of the one bmm::sample call that draws n_1..n_{views-1}. A moving view sequence s (III-B
+// below) follows the same law from its truth, with its path from stream 2^30 + s and its noise seed
+// from 3 2^29 + s; its directions, rolls and probabilities are those of the static sequence, and the
+// camera of view i looks at the object from d with x_i for q.
 //
 // III-B, view classification (bunny, mug). D = 28 training directions on the half-sphere z >= 0 of
 // the object frame (training_view_directions: rings at polar angles 0, 27, 54, 81 degrees with 1, 6,
@@ -263,6 +266,8 @@ struct ViewExperimentOptions {
   std::uint64_t seed = 0;
   /// Selects the streams of the seed (high 32 bits of the stream number), < 2^32.
   std::uint64_t object_stream = 3;
+  /// A moving object (each sequence its own path from its truth); none: static (the paper's).
+  MotionOptions motion;
 
   std::string validate() const;
   bool IsValid() const { return validate().empty(); }
@@ -283,6 +288,10 @@ struct SyntheticViewSequence {
   std::vector<std::size_t> nearest;         ///< per view, the index of the training direction nearest d
   std::vector<Quaternion> cameras;          ///< per view, camera to world: -R_cam e_z = R_q d
   std::vector<double> probabilities;        ///< row-major, views x D: p(D = k | f) of view i at i * D + k
+  /// A moving object only (empty if static): x_i, the orientation at view i (x_0 = truth), and u_i,
+  /// the motion before view i (u_0 = identity); then -R_cam e_z = R_{x_i} d.
+  std::vector<Quaternion> truths;
+  std::vector<Quaternion> motions;
 
   std::size_t size() const { return directions.size(); }
 };
