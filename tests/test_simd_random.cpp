@@ -65,6 +65,20 @@ double ks_statistic(std::vector<double> values, const Cdf& cdf) {
   return std::sqrt(n) * d;
 }
 
+/// Mean, variance and KS distance of `u` against U(0, 1). SE of the mean sqrt(1/12 / n); of the
+/// variance sqrt((1/80 - 1/144) / n) (mu4 = 1/80).
+void check_uniform_law(const std::vector<double>& u) {
+  const double n = static_cast<double>(u.size());
+  double mean = 0, var = 0;
+  for (double v : u) mean += v;
+  mean /= n;
+  for (double v : u) var += (v - mean) * (v - mean);
+  var /= n - 1;
+  CHECK(std::abs(mean - 0.5) < kSigmas * std::sqrt(1.0 / 12.0 / n));
+  CHECK(std::abs(var - 1.0 / 12.0) < kSigmas * std::sqrt((1.0 / 80.0 - 1.0 / 144.0) / n));
+  CHECK(ks_statistic(u, [](double x) { return x; }) < kKsCritical);
+}
+
 }  // namespace
 
 TEST_CASE("every SIMD PCG lane is pcg-cpp's pcg32(seed, first_stream + j), bit for bit") {
@@ -131,16 +145,7 @@ TEST_CASE("SIMD uniforms are (2k + 1) 2^-53 exactly: in (0, 1), never 0 or 1, wi
   }
   CHECK(mismatches == 0);
   CHECK(outside == 0);
-  const double n = static_cast<double>(u.size());
-  double mean = 0, var = 0;
-  for (double v : u) mean += v;
-  mean /= n;
-  for (double v : u) var += (v - mean) * (v - mean);
-  var /= n - 1;
-  // SE of the mean sqrt(1/12 / n); of the variance sqrt((1/80 - 1/144) / n) (mu4 = 1/80).
-  CHECK(std::abs(mean - 0.5) < kSigmas * std::sqrt(1.0 / 12.0 / n));
-  CHECK(std::abs(var - 1.0 / 12.0) < kSigmas * std::sqrt((1.0 / 80.0 - 1.0 / 144.0) / n));
-  CHECK(ks_statistic(u, [](double x) { return x; }) < kKsCritical);
+  check_uniform_law(u);
 }
 
 TEST_CASE("SIMD 32-bit uniforms are (k + 1/2) 2^-32 + 2^-53 from one step: in (0, 1), U(0, 1) moments") {
@@ -162,15 +167,7 @@ TEST_CASE("SIMD 32-bit uniforms are (k + 1/2) 2^-32 + 2^-53 from one step: in (0
   }
   CHECK(mismatches == 0);
   CHECK(outside == 0);
-  const double n = static_cast<double>(u.size());
-  double mean = 0, var = 0;
-  for (double v : u) mean += v;
-  mean /= n;
-  for (double v : u) var += (v - mean) * (v - mean);
-  var /= n - 1;
-  CHECK(std::abs(mean - 0.5) < kSigmas * std::sqrt(1.0 / 12.0 / n));
-  CHECK(std::abs(var - 1.0 / 12.0) < kSigmas * std::sqrt((1.0 / 80.0 - 1.0 / 144.0) / n));
-  CHECK(ks_statistic(u, [](double x) { return x; }) < kKsCritical);
+  check_uniform_law(u);
 }
 
 TEST_CASE("SIMD Box-Muller normals match the scalar double transform and have the N(0 1) law") {
