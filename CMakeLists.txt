@@ -15,6 +15,7 @@ option(BMM_BUILD_TESTS "Build the doctest suite" ON)
 option(BMM_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(BMM_BUILD_TOOLS "Build the bmm command-line tool" ON)
 option(BMM_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang; the fuzz preset)" OFF)
+option(BMM_BUILD_PYTHON "Build the Python package bmm (tools/python) when pybind11 and Python 3 are found" ON)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -113,6 +114,9 @@ if(BMM_BUILD_TESTS)
 endif()
 if(BMM_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(BMM_BUILD_PYTHON)
+  add_subdirectory(tools/python)  # after tests: its pytest suite is a CTest test
 endif()
 if(BMM_BUILD_FUZZERS)
   enable_testing()  # tests/fuzz registers a replay of each seed corpus

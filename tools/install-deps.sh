@@ -3,11 +3,13 @@
 set -euo pipefail
 # clang + libclang-rt-14-dev: the fuzz preset (libFuzzer, ASan, UBSan runtimes); dpkg-dev, xz-utils,
 # debian-archive-keyring: tools/tsan-tbb.sh fetches and unpacks Debian's oneTBB source package;
-# doxygen: the API reference (the `docs` target).
+# doxygen: the API reference (the `docs` target); python3-dev, pybind11-dev, python3-numpy,
+# python3-pytest: the Python package (tools/python) and its tests.
 packages=(cmake ninja-build g++ clang libclang-rt-14-dev doxygen
           libeigen3-dev libtbb-dev libxsimd-dev libpcg-cpp-dev libbenchmark-dev doctest-dev
           nlohmann-json3-dev libcli11-dev libopenmpi-dev openmpi-bin libpng-dev
-          dpkg-dev xz-utils debian-archive-keyring)
+          dpkg-dev xz-utils debian-archive-keyring
+          python3-dev pybind11-dev python3-numpy python3-pytest)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -40,6 +40,9 @@ cmake -S tests/consumer -B build/consumer -G Ninja -DCMAKE_BUILD_TYPE=Release -D
 cmake --build build/consumer
 ./build/consumer/consumer docs/cli-examples/dirs6.csv docs/cli-examples/views.csv  # README.md shows this program
 ./build/consumer/custom_stages  # a user's resampler, fitter and reducer in both filters
+# The installed Python package imports from where it was installed, away from the build tree.
+(cd /tmp && PYTHONPATH="$(echo "$prefix"/lib/python3*/dist-packages)" /usr/bin/python3 -c \
+  "import bmm, sys; assert bmm.__file__.startswith('$prefix'), bmm.__file__; print('python: bmm', bmm.__version__, 'from', bmm.__file__)")
 stage_done "install and consumer"
 
 if [ "$sanitizers" = 1 ]; then

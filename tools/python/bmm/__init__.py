@@ -1,0 +1,16 @@
+"""bmm: Bingham mixture models for multi-view orientation estimation (the C++ engine from numpy).
+
+Quaternions are (w, x, y, z), Hamilton, rows of float arrays: a single one has shape (4,), many
+shape (N, 4). Every function that loops runs in C++ (TBB-parallel where it says so) with the GIL
+released; bad input raises ValueError with the C++ library's message.
+"""
+from ._core import (  # noqa: F401
+    Bingham,
+    fit_bingham,
+    kl_divergence,
+    log_normalizer,
+    log_normalizer_derivatives,
+    multiply,
+    MIN_CONCENTRATION,
+    __version__,
+)

@@ -1,0 +1,123 @@
+// bmm.Bingham and the single-Bingham operations: fit_bingham, multiply, kl_divergence.
+#include "arrays.hpp"
+#include "bindings.hpp"
+
+#include "bmm/models/bingham.hpp"
+#include "bmm/models/fit.hpp"
+#include "bmm/models/sampling.hpp"
+
+#include <pybind11/stl.h>
+
+#include <string>
+#include <vector>
+
+namespace bmm::python {
+namespace {
+
+template <class T>
+py::array_t<T> log_density_rows(const Bingham& b, const py::array& q, std::size_t rows) {
+  const auto c = py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(q);
+  const QuaternionArray<T> x = quaternions<T>(c, rows, "Q");
+  py::array_t<T> out(static_cast<py::ssize_t>(rows));
+  {
+    py::gil_scoped_release release;
+    b.log_density(x.view(), std::span<T>(out.mutable_data(), rows));
+  }
+  return out;
+}
+
+py::object log_density_py(const Bingham& b, const py::object& q_in) {
+  const py::array q = as_array(q_in, "Q");
+  check_real(q, "Q");
+  const Rows r = rows_of(q, 4, "Q");
+  py::array out = is_float32(q) ? py::array(log_density_rows<float>(b, q, r.count))
+                                : py::array(log_density_rows<double>(b, q, r.count));
+  if (r.single) return out[py::int_(0)];
+  return out;
+}
+
+SamplingMethod method_of(const std::string& method) {
+  if (method == "exact") return SamplingMethod::exact;
+  if (method == "mh") return SamplingMethod::metropolis_hastings;
+  throw std::invalid_argument("method: '" + method + "' is not one of exact, mh");
+}
+
+py::array_t<double> sample_py(const Bingham& b, std::size_t n, std::uint64_t seed, const std::string& method) {
+  SamplingOptions o;
+  o.method = method_of(method);
+  QuaternionArray<double> out(n);
+  {
+    py::gil_scoped_release release;
+    sample(b, seed, out.mutable_view(), o);
+  }
+  return to_rows(out.view());
+}
+
+Bingham make_bingham(const py::object& kappa, const py::object& V) {
+  return Bingham(vector3(kappa, "kappa"), matrix4(V, "V"));
+}
+
+Bingham fit_py(const py::object& q, const py::object& weights) {
+  const auto c = as_doubles(as_array(q, "Q"), "Q");
+  const Rows r = rows_of(c, 4, "Q");
+  const QuaternionArray<double> x = quaternions<double>(c, r.count, "Q");
+  std::vector<double> w;
+  if (!weights.is_none()) {
+    const auto wa = as_doubles(as_array(weights, "weights"), "weights");
+    if (!(wa.ndim() == 1 && static_cast<std::size_t>(wa.shape(0)) == r.count))
+      throw std::invalid_argument("weights: shape " + shape_of(wa) + "; expected (" + std::to_string(r.count) +
+                                  ",), one per row of Q");
+    w.assign(wa.data(), wa.data() + r.count);
+  }
+  py::gil_scoped_release release;
+  return fit_bingham(x.view(), w);
+}
+
+std::string repr(const Bingham& b) {
+  std::string s = "Bingham(kappa=[";
+  for (int i = 0; i < 3; ++i) s += (i ? ", " : "") + std::to_string(b.kappa()[i]);
+  s += "], mode=[";
+  for (int i = 0; i < 4; ++i) s += (i ? ", " : "") + std::to_string(b.mode()[i]);
+  return s + "])";
+}
+
+}  // namespace
+
+void bind_bingham(py::module_& m) {
+  py::class_<Bingham>(m, "Bingham",
+                      "The Bingham distribution on S^3 (paper eq. 4): B(x) = exp(sum_i k_i (v_i . x)^2) / F(K).\n\n"
+                      "Bingham(kappa, V): kappa three values <= 0, V a (4, 4) orthonormal array whose columns are\n"
+                      "v1..v4 as (w, x, y, z), v4 the mode. K is sorted ascending with V's columns. Bingham() is the\n"
+                      "uniform distribution.")
+      .def(py::init<>())
+      .def(py::init(&make_bingham), py::arg("kappa"), py::arg("V"))
+      .def_property_readonly("kappa", [](const Bingham& b) { return to_array(Eigen::VectorXd(b.kappa())); })
+      .def_property_readonly("V", [](const Bingham& b) { return to_array(b.basis()); })
+      .def_property_readonly("mode", [](const Bingham& b) { return to_array(Eigen::VectorXd(b.mode())); })
+      .def_property_readonly("log_normalizer", &Bingham::log_normalizer, "log F(K)")
+      .def("moments", [](const Bingham& b) { return to_array(Eigen::VectorXd(b.moments())); },
+           "m_i = E[(v_i . x)^2] for i = 1..4 (they sum to 1)")
+      .def("scatter", [](const Bingham& b) { return to_array(b.scatter()); }, "E[x x^T], (4, 4)")
+      .def("parameter_matrix", [](const Bingham& b) { return to_array(b.parameter_matrix()); },
+           "A = V diag(k1, k2, k3, 0) V^T")
+      .def("log_density", &log_density_py, py::arg("Q"),
+           "log B(q) for unit quaternions Q of shape (N, 4) (shape (N,), in Q's float type: float32 or float64)\n"
+           "or (4,) (a float)")
+      .def("entropy", &Bingham::entropy, "differential entropy w.r.t. the surface measure of S^3, nats")
+      .def("sample", &sample_py, py::arg("n"), py::arg("seed") = 0, py::arg("method") = "exact",
+           "n samples as an (n, 4) array: method exact (rejection, i.i.d.) or mh (Metropolis-Hastings);\n"
+           "the same for a seed on any thread count")
+      .def("__repr__", &repr);
+  m.def("fit_bingham", &fit_py, py::arg("Q"), py::arg("weights") = py::none(),
+        "The maximum-likelihood Bingham of unit quaternions Q (N, 4), optionally weighted (weights >= 0)");
+  m.def(
+      "multiply",
+      [](const Bingham& a, const Bingham& b) {
+        const BinghamProduct p = multiply(a, b);
+        return py::make_tuple(p.product, p.log_integral);
+      },
+      py::arg("a"), py::arg("b"), "(the normalized product of two Bingham densities, log of the integral of a b)");
+  m.def("kl_divergence", &kl_divergence, py::arg("a"), py::arg("b"), "KL(a || b) in nats (closed form)");
+}
+
+}  // namespace bmm::python
