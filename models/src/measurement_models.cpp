@@ -113,6 +113,15 @@ void GaussianMeasurementModel::measurement_mixture(const Quaternion& z, BinghamM
 
 // --- p_S ---------------------------------------------------------------------------------------------
 
+std::vector<double> default_symmetric_alpha(std::size_t order) {
+  if (order == 0) throw std::invalid_argument("default_symmetric_alpha: the group order must be >= 1");
+  std::vector<double> alpha(order + 1);
+  alpha[0] = order == 1 ? 0.9 : 0.45;
+  for (std::size_t j = 1; j < order; ++j) alpha[j] = 0.45 / static_cast<double>(order - 1);
+  alpha[order] = 0.1;
+  return alpha;
+}
+
 std::string SymmetricModelOptions::validate() const {
   const std::string who = "SymmetricModelOptions: ";
   if (std::string e = check_concentration(kappa, "kappa"); !e.empty()) return who + e;

@@ -109,7 +109,8 @@ std::vector<Quaternion> dihedral_group(const Eigen::Vector3d& main_axis, const E
   const Eigen::Vector3d c = a.cross(b);
   for (int k = 0; k < n; ++k) {
     const double t = std::numbers::pi * k / n;  // the half-turn axes: b rotated by pi k / n about a
-    group.push_back(half_turn(k == 0 ? b : (std::cos(t) * b + std::sin(t) * c).normalized()));
+    // Exactly b and a x b at 0 and 90 degrees (D2's axes as written).
+    group.push_back(half_turn(k == 0 ? b : 2 * k == n ? c : (std::cos(t) * b + std::sin(t) * c).normalized()));
   }
   return group;
 }

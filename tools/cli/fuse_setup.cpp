@@ -60,17 +60,6 @@ Alpha parse_alpha(const std::string& text, std::size_t expected, std::string_vie
   return a;
 }
 
-// The symmetric model's default alpha for a group of order n: Table III's second vector
-// (.45, .15, .15, .15, .1) for C4, and in general .45 for the identity, .45 shared by the other
-// n - 1 rotations, .1 for the uniform component (n = 1: .9 and .1).
-std::vector<double> default_symmetric_alpha(std::size_t folds) {
-  std::vector<double> alpha(folds + 1);
-  alpha[0] = folds == 1 ? 0.9 : 0.45;
-  for (std::size_t j = 1; j < folds; ++j) alpha[j] = 0.45 / static_cast<double>(folds - 1);
-  alpha[folds] = 0.1;
-  return alpha;
-}
-
 // A model concentration (kappa, view_kappa): finite, < 0, >= kMinConcentration.
 double parse_concentration(const std::string& text, std::string_view flag, double fallback) {
   if (text.empty()) return fallback;

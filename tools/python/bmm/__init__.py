@@ -6,11 +6,23 @@ released; bad input raises ValueError with the C++ library's message.
 """
 from ._core import (  # noqa: F401
     Bingham,
+    BinghamMixture,
+    GaussianMeasurementModel,
+    MapEstimate,
+    MultiplyReduceFilter,
+    SmcFilter,
+    StepSummary,
+    SymmetricMeasurementModel,
+    ViewClassificationModel,
+    check_symmetry_group,
+    default_symmetric_alpha,
     fit_bingham,
+    gaussian_noise,
     kl_divergence,
     log_normalizer,
     log_normalizer_derivatives,
     multiply,
+    symmetry_group,
     MIN_CONCENTRATION,
     __version__,
 )

@@ -6,4 +6,7 @@ PYBIND11_MODULE(_core, m) {
   m.attr("__version__") = BMM_PYTHON_VERSION;
   bmm::python::bind_normalizer(m);
   bmm::python::bind_bingham(m);
+  bmm::python::bind_mixture(m);
+  bmm::python::bind_models(m);
+  bmm::python::bind_filters(m);
 }

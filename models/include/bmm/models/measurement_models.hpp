@@ -101,6 +101,11 @@ class GaussianMeasurementModel {
 // G then holds the rotations that turn a onto +-a, one per coset of the rotations about a: the
 // identity, and for a part whose two ends look alike a half turn about an axis perpendicular to a.
 
+/// The default weights of p_S for a group of order n (|G| + 1 of them): 0.45 for the identity, 0.45
+/// shared by the other n - 1 elements, 0.1 for the uniform component; n = 1: 0.9 and 0.1. For C4 this
+/// is Table III's second vector (0.45, 0.15, 0.15, 0.15, 0.1). n >= 1 (std::invalid_argument otherwise).
+std::vector<double> default_symmetric_alpha(std::size_t order);
+
 struct SymmetricModelOptions {
   /// Concentration kappa < 0 of each symmetric component, K = kappa (1, 1, 1).
   double kappa = -60;
