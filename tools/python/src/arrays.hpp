@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -81,5 +82,31 @@ Eigen::Vector3d vector3(const py::object& a, const std::string& name);
 Eigen::Matrix4d matrix4(const py::object& a, const std::string& name);
 py::array_t<double> to_array(const Eigen::VectorXd& v);
 py::array_t<double> to_array(const Eigen::Matrix4d& m);
+
+/// log density of a Bingham or a mixture (anything with log_density(QuaternionSpan<T>, span<T>)) at
+/// the rows of Q: (N, 4) gives shape (N,) in Q's float type (float32 stays float32, the rest
+/// float64), (4,) a float. The GIL is released while the kernel runs.
+template <class T, class Density>
+py::array_t<T> log_density_rows(const Density& d, const py::array& q, std::size_t rows) {
+  const auto c = py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(q);
+  const QuaternionArray<T> x = quaternions<T>(c, rows, "Q");
+  py::array_t<T> out(static_cast<py::ssize_t>(rows));
+  {
+    py::gil_scoped_release release;
+    d.log_density(x.view(), std::span<T>(out.mutable_data(), rows));
+  }
+  return out;
+}
+
+template <class Density>
+py::object log_density_of(const Density& d, const py::object& q_in) {
+  const py::array q = as_array(q_in, "Q");
+  check_real(q, "Q");
+  const Rows r = rows_of(q, 4, "Q");
+  py::array out = is_float32(q) ? py::array(log_density_rows<float>(d, q, r.count))
+                                : py::array(log_density_rows<double>(d, q, r.count));
+  if (r.single) return out[py::int_(0)];
+  return out;
+}
 
 }  // namespace bmm::python

@@ -14,28 +14,6 @@
 namespace bmm::python {
 namespace {
 
-template <class T>
-py::array_t<T> log_density_rows(const Bingham& b, const py::array& q, std::size_t rows) {
-  const auto c = py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(q);
-  const QuaternionArray<T> x = quaternions<T>(c, rows, "Q");
-  py::array_t<T> out(static_cast<py::ssize_t>(rows));
-  {
-    py::gil_scoped_release release;
-    b.log_density(x.view(), std::span<T>(out.mutable_data(), rows));
-  }
-  return out;
-}
-
-py::object log_density_py(const Bingham& b, const py::object& q_in) {
-  const py::array q = as_array(q_in, "Q");
-  check_real(q, "Q");
-  const Rows r = rows_of(q, 4, "Q");
-  py::array out = is_float32(q) ? py::array(log_density_rows<float>(b, q, r.count))
-                                : py::array(log_density_rows<double>(b, q, r.count));
-  if (r.single) return out[py::int_(0)];
-  return out;
-}
-
 SamplingMethod method_of(const std::string& method) {
   if (method == "exact") return SamplingMethod::exact;
   if (method == "mh") return SamplingMethod::metropolis_hastings;
@@ -100,7 +78,7 @@ void bind_bingham(py::module_& m) {
       .def("scatter", [](const Bingham& b) { return to_array(b.scatter()); }, "E[x x^T], (4, 4)")
       .def("parameter_matrix", [](const Bingham& b) { return to_array(b.parameter_matrix()); },
            "A = V diag(k1, k2, k3, 0) V^T")
-      .def("log_density", &log_density_py, py::arg("Q"),
+      .def("log_density", &log_density_of<Bingham>, py::arg("Q"),
            "log B(q) for unit quaternions Q of shape (N, 4) (shape (N,), in Q's float type: float32 or float64)\n"
            "or (4,) (a float)")
       .def("entropy", &Bingham::entropy, "differential entropy w.r.t. the surface measure of S^3, nats")

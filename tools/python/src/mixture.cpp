@@ -16,18 +16,6 @@
 namespace bmm::python {
 namespace {
 
-template <class T>
-py::array_t<T> mixture_log_density_rows(const BinghamMixture& m, const py::array& q, std::size_t rows) {
-  const auto c = py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(q);
-  const QuaternionArray<T> x = quaternions<T>(c, rows, "Q");
-  py::array_t<T> out(static_cast<py::ssize_t>(rows));
-  {
-    py::gil_scoped_release release;
-    m.log_density(x.view(), std::span<T>(out.mutable_data(), rows));
-  }
-  return out;
-}
-
 BinghamMixture make_mixture(const py::object& weights, const std::vector<Bingham>& components) {
   const auto w = as_doubles(as_array(weights, "weights"), "weights");
   if (!(w.ndim() == 1 && static_cast<std::size_t>(w.shape(0)) == components.size()))
@@ -36,18 +24,12 @@ BinghamMixture make_mixture(const py::object& weights, const std::vector<Bingham
   return BinghamMixture(std::vector<double>(w.data(), w.data() + components.size()), components);
 }
 
-}  // namespace
-
-py::object mixture_log_density(const BinghamMixture& m, const py::object& q_in) {
+py::object mixture_log_density(const BinghamMixture& m, const py::object& q) {
   if (m.empty()) throw std::invalid_argument("log_density: the mixture is empty");
-  const py::array q = as_array(q_in, "Q");
-  check_real(q, "Q");
-  const Rows r = rows_of(q, 4, "Q");
-  py::array out = is_float32(q) ? py::array(mixture_log_density_rows<float>(m, q, r.count))
-                                : py::array(mixture_log_density_rows<double>(m, q, r.count));
-  if (r.single) return out[py::int_(0)];
-  return out;
+  return log_density_of(m, q);
 }
+
+}  // namespace
 
 MapEstimate map_estimate(const BinghamMixture& m, std::size_t samples, std::uint64_t seed) {
   if (m.empty()) throw std::invalid_argument("map_estimate: the mixture is empty");
