@@ -174,6 +174,10 @@ TEST_CASE("fuse --symmetry-rotations: a set that is not a group exits 2 naming t
   check_fails(dir, with({"--symmetry-rotations", d2, "--symmetry-axis", "0,0,1"}), kFuseError,
               {"--symmetry-axis and --symmetry-rotations", "exclude each other"});
   check_fails(dir, with({"--symmetry-rotations", dir.file("absent.csv")}), kFuseError, {"absent.csv"});
+  std::string many = "w,x,y,z\n";
+  for (int i = 0; i < 2001; ++i) many += "1,0,0,0\n";
+  check_fails(dir, with({"--symmetry-rotations", dir.write("many.csv", many)}), kFuseError,
+              {"2001 elements are too many (at most 2000"});
 }
 
 TEST_CASE("fuse symmetry flags: conflicts, unknown groups and frames are refused naming the flag") {

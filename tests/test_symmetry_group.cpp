@@ -216,6 +216,9 @@ TEST_CASE("symmetry_group by name: C<n>, D<n>, T, O, I - unknown names and bad f
 
 TEST_CASE("check_symmetry_group: what is wrong is named - typed six-decimal groups pass") {
   contains(message_of({}), "the group is empty");
+  // At most 2000 elements (D1000), checked before any product: a huge list is refused at once.
+  CHECK(message_of(dihedral_group(Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX(), 1000)).empty());
+  contains(message_of(std::vector<Quaternion>(2001, Quaternion{})), "2001 elements are too many (at most 2000");
   contains(message_of({Quaternion{}, Quaternion{0, 0, 0, 1.1}}), "element [1] = (0, 0, 0, 1.1) has norm 1.1");
   contains(message_of({Quaternion{0, 0, 0, 1}, Quaternion{}}), "element [0] = (0, 0, 0, 1) is not the identity");
   contains(message_of({Quaternion{}, Quaternion{0, 0, 0, 1}, Quaternion{0, 0, 0, -1}}),

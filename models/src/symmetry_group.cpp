@@ -248,6 +248,9 @@ class RotationIndex {
 
 std::string check_symmetry_group(std::span<const Quaternion> elements) {
   if (elements.empty()) return "the group is empty (expected at least the identity)";
+  if (elements.size() > kMaxSymmetryGroupOrder)
+    return std::to_string(elements.size()) + " elements are too many (at most " + std::to_string(kMaxSymmetryGroupOrder) +
+           ", the order of D" + std::to_string(kMaxGroupFolds) + ")";
   std::vector<Quaternion> g;
   g.reserve(elements.size());
   for (std::size_t i = 0; i < elements.size(); ++i) {

@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 
+#include <cstddef>
 #include <span>
 #include <string>
 #include <string_view>
@@ -57,7 +58,12 @@ inline constexpr int kMaxGroupFolds = 1000;
 std::vector<Quaternion> symmetry_group(std::string_view name, const Eigen::Vector3d& main_axis,
                                        const Eigen::Vector3d& second_axis);
 
-/// "" if `elements` is a finite rotation group, otherwise what is wrong: an element that is not unit
+/// The most elements check_symmetry_group (and so p_S) takes: D_kMaxGroupFolds's 2 kMaxGroupFolds. The
+/// finite rotation groups beyond order 60 are all cyclic or dihedral.
+inline constexpr std::size_t kMaxSymmetryGroupOrder = 2 * kMaxGroupFolds;
+
+/// "" if `elements` is a finite rotation group, otherwise what is wrong: more than
+/// kMaxSymmetryGroupOrder elements, an element that is not unit
 /// within kUnitNormTolerance, a first element that is not the identity, two elements that are one
 /// rotation (q and -q are one), or a product s_i o s_j that is not an element (named with its indices
 /// and value). Rotations are compared to kSymmetryToleranceDeg.
