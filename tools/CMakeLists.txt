@@ -1,8 +1,19 @@
 find_package(CLI11 REQUIRED)
+# bmm fuse's flags and run loop, shared by the command and the Python package's bmm.fuse (which so
+# gives the command's bits); position-independent for the Python extension.
+set(fuse_sources common.cpp limits.cpp fuse_setup.cpp filter_setup.cpp fuse_run.cpp fuse_writers.cpp)
+list(TRANSFORM fuse_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/cli/)
+add_library(bmm_fuse STATIC ${fuse_sources})
+set_target_properties(bmm_fuse PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(bmm_fuse PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+target_link_libraries(bmm_fuse PUBLIC bmm::bmm CLI11::CLI11 nlohmann_json::nlohmann_json)
+bmm_target_warnings(bmm_fuse)
+
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+list(REMOVE_ITEM cli_sources ${fuse_sources})
 add_executable(bmm_cli ${cli_sources})
 set_target_properties(bmm_cli PROPERTIES OUTPUT_NAME bmm)
-target_link_libraries(bmm_cli PRIVATE bmm::bmm bmm::experiments CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(bmm_cli PRIVATE bmm_fuse bmm::experiments)
 # PNG output of `bmm egi` and `bmm plot-errors` (Debian: libpng-dev); the library does not use it.
 find_package(PNG REQUIRED)
 target_link_libraries(bmm_cli PRIVATE PNG::PNG)

@@ -14,12 +14,16 @@ if(NOT (Python_FOUND AND pybind11_FOUND))
   message(STATUS "bmm: Python package not built (needs pybind11-dev and python3-dev: tools/install-deps.sh)")
   return()
 endif()
+if(NOT TARGET bmm_fuse)
+  message(STATUS "bmm: Python package not built (bmm.fuse needs the command's run loop: BMM_BUILD_TOOLS=ON)")
+  return()
+endif()
 
 set(package_dir ${CMAKE_BINARY_DIR}/python/bmm)
 file(GLOB python_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 pybind11_add_module(bmm_python NO_EXTRAS ${python_sources})  # NO_EXTRAS: no LTO (GCC 12 false warnings at its link)
 set_target_properties(bmm_python PROPERTIES OUTPUT_NAME _core LIBRARY_OUTPUT_DIRECTORY ${package_dir})
-target_link_libraries(bmm_python PRIVATE bmm::bmm TBB::tbb)
+target_link_libraries(bmm_python PRIVATE bmm_fuse bmm::bmm TBB::tbb)
 target_compile_definitions(bmm_python PRIVATE BMM_PYTHON_VERSION="${PROJECT_VERSION}")
 bmm_target_warnings(bmm_python)
 
@@ -45,5 +49,7 @@ install(FILES ${package_files} DESTINATION ${BMM_PYTHON_INSTALL_DIR}/bmm)
 if(BMM_BUILD_TESTS)
   add_test(NAME python:pytest
            COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
-  set_tests_properties(python:pytest PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python" TIMEOUT 600)
+  # BMM_CLI: the command, for the tests that compare bmm.fuse with it.
+  set_tests_properties(python:pytest PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;BMM_CLI=$<TARGET_FILE:bmm_cli>"
+                       TIMEOUT 600)
 endif()

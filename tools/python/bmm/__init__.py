@@ -26,3 +26,4 @@ from ._core import (  # noqa: F401
     MIN_CONCENTRATION,
     __version__,
 )
+from ._fuse import FuseError, FuseResult, fuse  # noqa: F401
