@@ -22,6 +22,7 @@ from ._core import (  # noqa: F401
     log_normalizer,
     log_normalizer_derivatives,
     multiply,
+    reduce_runnalls,
     symmetry_group,
     MIN_CONCENTRATION,
     __version__,

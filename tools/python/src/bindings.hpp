@@ -13,6 +13,7 @@ void bind_bingham(pybind11::module_& m);
 void bind_mixture(pybind11::module_& m);
 void bind_models(pybind11::module_& m);
 void bind_filters(pybind11::module_& m);
+void bind_stages(pybind11::module_& m);
 void bind_fuse(pybind11::module_& m);  // fuse.cpp: needs the bmm_fuse library (tools/)
 
 /// Shared by the mixture and the filters' map_estimate: the GIL released while it runs.

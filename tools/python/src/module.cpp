@@ -9,5 +9,6 @@ PYBIND11_MODULE(_core, m) {
   bmm::python::bind_mixture(m);
   bmm::python::bind_models(m);
   bmm::python::bind_filters(m);
+  bmm::python::bind_stages(m);
   bmm::python::bind_fuse(m);
 }
