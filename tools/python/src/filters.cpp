@@ -4,6 +4,7 @@
 // thread at a time, as in C++).
 #include "arrays.hpp"
 #include "bindings.hpp"
+#include "stages.hpp"
 
 #include "bmm/engine/filters.hpp"
 
@@ -47,8 +48,20 @@ void bind_common(Class& c) {
           },
           py::arg("u"), py::arg("noise") = py::none(),
           "x -> n o u o x before the next step (noise: a Bingham, e.g. gaussian_noise(-2000); None: u alone, exact)")
-      .def("reset", [](Filter& f) { f.reset(); }, "Back to the uniform prior")
-      .def("reset", [](Filter& f, const BinghamMixture& prior) { f.reset(prior); }, py::arg("prior"), "Start from `prior`")
+      .def(
+          "reset",
+          [](Filter& f) {
+            py::gil_scoped_release release;
+            f.reset();
+          },
+          "Back to the uniform prior")
+      .def(
+          "reset",
+          [](Filter& f, const BinghamMixture& prior) {
+            py::gil_scoped_release release;
+            f.reset(prior);
+          },
+          py::arg("prior"), "Start from `prior`")
       .def_property_readonly("posterior", [](const Filter& f) { return f.posterior(); }, "The posterior mixture (a copy)")
       .def_property_readonly("steps", &Filter::steps)
       .def_property_readonly("last_summary", [](const Filter& f) { return f.last_summary(); })
@@ -78,31 +91,42 @@ void bind_filters(py::module_& m) {
 
   py::class_<SmcFilter> smc(m, "SmcFilter",
                             "The SMC filter (II.C.2): particles, seed, threads (0: all cores), weighting_precision\n"
-                            "('float32' or 'float64'); the same seed gives the same result on any thread count.");
-  smc.def(py::init([](std::size_t particles, std::uint64_t seed, int threads, const std::string& precision) {
+                            "('float32' or 'float64'); the same seed gives the same result on any thread count.\n"
+                            "Stages written in Python replace the built-in ones: resampler.resample(particles, log_weights,\n"
+                            "seed) -> offspring counts (M,); fitter.fit(samples, weights, seed) -> BinghamMixture (at most\n"
+                            "fitter.max_components, default DEFAULT_FITTER_COMPONENTS); sampler.sample(posterior, n, seed)\n"
+                            "-> (n, 4) unit quaternions.");
+  smc.def(py::init([](std::size_t particles, std::uint64_t seed, int threads, const std::string& precision,
+                       const py::object& resampler, const py::object& fitter, const py::object& sampler) {
             SmcOptions o;
             o.particles = particles;
             o.seed = seed;
             o.threads = threads;
             o.weighting_precision = precision_of(precision);
-            return std::make_unique<SmcFilter>(o);
+            SmcStages stages = smc_stages(resampler, fitter, sampler);
+            py::gil_scoped_release release;  // the constructor draws the first prior (a Python sampler takes the GIL)
+            return std::make_unique<SmcFilter>(o, std::move(stages));
           }),
           py::arg("particles") = SmcOptions{}.particles, py::arg("seed") = 0, py::arg("threads") = 0,
-          py::arg("weighting_precision") = "float32")
+          py::arg("weighting_precision") = "float32", py::arg("resampler") = py::none(), py::arg("fitter") = py::none(),
+          py::arg("sampler") = py::none())
       .def_property_readonly("particles", [](const SmcFilter& f) { return to_rows(f.particles()); },
                              "The particles, an (M, 4) array (a copy)");
   bind_common<SmcFilter>(smc);
 
   py::class_<MultiplyReduceFilter> mr(m, "MultiplyReduceFilter",
                                       "Multiply & reduce (II.C.1): exact product weights, Runnalls reduction to n_max\n"
-                                      "components; threads (0: all cores).");
-  mr.def(py::init([](std::size_t n_max, int threads) {
+                                      "components; threads (0: all cores). A reducer written in Python replaces Runnalls':\n"
+                                      "reducer.reduce(mixture, n_max) -> BinghamMixture of 1..n_max components.");
+  mr.def(py::init([](std::size_t n_max, int threads, const py::object& reducer) {
            MultiplyReduceOptions o;
            o.n_max = n_max;
            o.threads = threads;
-           return std::make_unique<MultiplyReduceFilter>(o);
+           MultiplyReduceStages stages = multiply_reduce_stages(reducer);
+           py::gil_scoped_release release;
+           return std::make_unique<MultiplyReduceFilter>(o, std::move(stages));
          }),
-         py::arg("n_max") = MultiplyReduceOptions{}.n_max, py::arg("threads") = 0);
+         py::arg("n_max") = MultiplyReduceOptions{}.n_max, py::arg("threads") = 0, py::arg("reducer") = py::none());
   bind_common<MultiplyReduceFilter>(mr);
 }
 
