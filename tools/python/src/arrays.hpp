@@ -5,11 +5,14 @@
 #include "bmm/kernels/quaternion.hpp"
 #include "bmm/kernels/soa.hpp"
 
+#include <oneapi/tbb/parallel_for.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
 #include <Eigen/Core>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstddef>
 #include <span>
@@ -53,25 +56,62 @@ void check_finite(const T* data, std::size_t rows, std::size_t k, const std::str
         throw std::invalid_argument(name + ": row " + std::to_string(i) + " is not finite (NaN or infinity)");
 }
 
-/// An (N, 4) or (4,) array of unit quaternions (within kUnitNormTolerance) as structure-of-arrays.
+/// An (N, 4) or (4,) array of unit quaternions (within kUnitNormTolerance) as structure-of-arrays,
+/// into `out` (resized to `rows`; its storage reused).
+/// Copies `rows` rows (w, x, y, z) into `out` (size >= rows) in one branch-free pass (it
+/// vectorizes) and returns whether every |q|^2 lies in a band slightly inside
+/// [(1 - tol)^2, (1 + tol)^2], tol = kUnitNormTolerance (NaN and infinity fall outside). false
+/// leaves the verdict to the exact per-row check of quaternions_into.
 template <class T>
-QuaternionArray<T> quaternions(const py::array_t<T, py::array::c_style>& q, std::size_t rows, const std::string& name) {
+bool copy_rows_in_unit_band(const T* data, std::size_t rows, MutableQuaternionSpan<T> out) {
+  constexpr double lo = (1 - kUnitNormTolerance) * (1 - kUnitNormTolerance) * (1 + 1e-12);
+  constexpr double hi = (1 + kUnitNormTolerance) * (1 + kUnitNormTolerance) * (1 - 1e-12);
+  bool inside = true;
+  for (std::size_t i = 0; i < rows; ++i) {
+    const T* r = data + 4 * i;
+    const double n2 = double(r[0]) * r[0] + double(r[1]) * r[1] + double(r[2]) * r[2] + double(r[3]) * r[3];
+    inside &= (n2 >= lo) & (n2 <= hi);
+    out.w[i] = r[0];
+    out.x[i] = r[1];
+    out.y[i] = r[2];
+    out.z[i] = r[3];
+  }
+  return inside;
+}
+
+template <class T>
+void quaternions_into(const py::array_t<T, py::array::c_style>& q, std::size_t rows, const std::string& name,
+                      QuaternionArray<T>& out) {
   const T* data = q.data();
+  out.resize(rows);
+  if (copy_rows_in_unit_band(data, rows, out.mutable_view())) return;
   check_finite(data, rows, 4, name);
-  QuaternionArray<T> out(rows);
-  const MutableQuaternionSpan<T> v = out.mutable_view();
   for (std::size_t i = 0; i < rows; ++i) {
     const T* r = data + 4 * i;
     const double norm = std::sqrt(double(r[0]) * r[0] + double(r[1]) * r[1] + double(r[2]) * r[2] + double(r[3]) * r[3]);
     if (!(std::abs(norm - 1) <= kUnitNormTolerance))
       throw std::invalid_argument(name + ": row " + std::to_string(i) + " has norm " + std::to_string(norm) +
                                   "; expected unit quaternions (w, x, y, z) within " + std::to_string(kUnitNormTolerance));
-    v.w[i] = r[0];
-    v.x[i] = r[1];
-    v.y[i] = r[2];
-    v.z[i] = r[3];
   }
+}
+
+/// The same into a new array.
+template <class T>
+QuaternionArray<T> quaternions(const py::array_t<T, py::array::c_style>& q, std::size_t rows, const std::string& name) {
+  QuaternionArray<T> out;
+  quaternions_into(q, rows, name, out);
   return out;
+}
+
+/// The calling thread's structure-of-arrays buffer number `Slot`, kept between calls: a large
+/// call's conversion then reuses its pages instead of allocating, zero-filling and faulting in new
+/// ones each time (what dominated 100k-row calls). It holds the largest size the thread has used
+/// until the thread ends. A call uses it only while it runs (the kernels do not call back into
+/// Python, so no call on the same thread can reuse it meanwhile).
+template <class T, int Slot>
+QuaternionArray<T>& thread_buffer() {
+  thread_local QuaternionArray<T> buffer;
+  return buffer;
 }
 
 /// Structure-of-arrays quaternions as a new (N, 4) float64 array.
@@ -83,17 +123,42 @@ Eigen::Matrix4d matrix4(const py::object& a, const std::string& name);
 py::array_t<double> to_array(const Eigen::VectorXd& v);
 py::array_t<double> to_array(const Eigen::Matrix4d& m);
 
+/// Rows per block of log_density_rows: a multiple of every SIMD width, so that a block's results
+/// are the bits of one call over all rows (the kernels are element-wise); the block's
+/// structure-of-arrays copy stays in the core's cache.
+inline constexpr std::size_t kLogDensityBlock = 4096;
+
 /// log density of a Bingham or a mixture (anything with log_density(QuaternionSpan<T>, span<T>)) at
 /// the rows of Q: (N, 4) gives shape (N,) in Q's float type (float32 stays float32, the rest
-/// float64), (4,) a float. The GIL is released while the kernel runs.
+/// float64), (4,) a float. Blocks of rows are converted, checked and evaluated in one pass,
+/// TBB-parallel, the GIL released; a row that is not a unit quaternion is named as by quaternions().
 template <class T, class Density>
 py::array_t<T> log_density_rows(const Density& d, const py::array& q, std::size_t rows) {
   const auto c = py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(q);
-  const QuaternionArray<T> x = quaternions<T>(c, rows, "Q");
   py::array_t<T> out(static_cast<py::ssize_t>(rows));
+  const T* data = c.data();
+  T* o = out.mutable_data();
+  std::atomic<bool> outside{false};
   {
     py::gil_scoped_release release;
-    d.log_density(x.view(), std::span<T>(out.mutable_data(), rows));
+    const std::size_t blocks = (rows + kLogDensityBlock - 1) / kLogDensityBlock;
+    oneapi::tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
+      const std::size_t start = b * kLogDensityBlock, n = std::min(kLogDensityBlock, rows - start);
+      QuaternionArray<T>& x = thread_buffer<T, 0>();
+      x.resize(kLogDensityBlock);
+      const MutableQuaternionSpan<T> v = x.mutable_view();
+      if (!copy_rows_in_unit_band(data + 4 * start, n, v)) {
+        outside.store(true, std::memory_order_relaxed);
+        return;
+      }
+      d.log_density(x.view().subspan(0, n), std::span<T>(o + start, n));
+    });
+  }
+  if (outside.load()) {  // the exact check names the first bad row, or passes the rows near the band
+    QuaternionArray<T>& x = thread_buffer<T, 0>();
+    quaternions_into<T>(c, rows, "Q", x);
+    py::gil_scoped_release release;
+    d.log_density(x.view(), std::span<T>(o, rows));
   }
   return out;
 }

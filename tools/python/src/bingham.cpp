@@ -23,7 +23,8 @@ SamplingMethod method_of(const std::string& method) {
 py::array_t<double> sample_py(const Bingham& b, std::size_t n, std::uint64_t seed, const std::string& method) {
   SamplingOptions o;
   o.method = method_of(method);
-  QuaternionArray<double> out(n);
+  QuaternionArray<double>& out = thread_buffer<double, 1>();
+  out.resize(n);
   {
     py::gil_scoped_release release;
     sample(b, seed, out.mutable_view(), o);
@@ -38,7 +39,8 @@ Bingham make_bingham(const py::object& kappa, const py::object& V) {
 Bingham fit_py(const py::object& q, const py::object& weights) {
   const auto c = as_doubles(as_array(q, "Q"), "Q");
   const Rows r = rows_of(c, 4, "Q");
-  const QuaternionArray<double> x = quaternions<double>(c, r.count, "Q");
+  QuaternionArray<double>& x = thread_buffer<double, 0>();
+  quaternions_into<double>(c, r.count, "Q", x);
   std::vector<double> w;
   if (!weights.is_none()) {
     const auto wa = as_doubles(as_array(weights, "weights"), "weights");

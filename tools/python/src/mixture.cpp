@@ -68,10 +68,12 @@ void bind_mixture(py::module_& m) {
           "sample",
           [](const BinghamMixture& x, std::size_t n, std::uint64_t seed) {
             if (x.empty()) throw std::invalid_argument("sample: the mixture is empty");
-            QuaternionArray<double> out;
+            QuaternionArray<double>& out = thread_buffer<double, 1>();
+            out.resize(n);
+            std::vector<std::size_t> counts(x.size());
             {
               py::gil_scoped_release release;
-              out = sample(x, n, seed);
+              sample(x, seed, out.mutable_view(), counts);
             }
             return to_rows(out.view());
           },
