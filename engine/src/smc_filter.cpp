@@ -90,9 +90,8 @@ void SmcFilter::predict(const Quaternion& u, const Bingham& noise) {
   const std::uint64_t seed = filter_detail::prediction_seed(options_.seed, steps_, predictions_);
   // One sampling block per task, composed while it is in cache: block b draws from block number b
   // of the seed, exactly as one sampling call over all particles would.
-  const bool isotropic = is_isotropic(noise) && noise.kappa()[0] <= kIsotropicSamplerMaxKappa;
-  const std::optional<IsotropicSampler> isotropic_sampler =
-      isotropic ? std::optional<IsotropicSampler>(std::in_place, noise) : std::nullopt;  // its envelope once
+  std::optional<IsotropicSampler> isotropic_sampler;  // its envelope once per prediction
+  if (is_isotropic(noise) && noise.kappa()[0] <= kIsotropicSamplerMaxKappa) isotropic_sampler.emplace(noise);
   SamplingOptions noise_sampling;
   const std::size_t block = noise_sampling.block_size;
   const std::size_t blocks = (options_.particles + block - 1) / block;

@@ -86,16 +86,28 @@ inline Batch<T> angle_deg_registers(const Q4<T>& d) {
 
 }  // namespace
 
+// The kernels reading two quaternion spans a, b into out: their checks (sizes, overlaps; the count
+// returned), their eight input pointers and the padding of a tail (two identities).
 template <class T>
-void multiply(QuaternionInput<T> a, QuaternionInput<T> b, MutableQuaternionSpan<T> out) {
-  constexpr const char* f = "multiply";
+std::size_t checked_two_inputs(const char* f, QuaternionInput<T> a, QuaternionInput<T> b,
+                               MutableQuaternionSpan<T> out) {
   const std::size_t n = checked_pair<T>(f, a, "a", out);
   simd::check_size(f, "b", simd::checked_size<T>(f, "b", b), "a", n);
   simd::check_overlap(f, out, b, "b");
+  return n;
+}
+template <class T>
+std::array<const T*, 8> pointers(QuaternionInput<T> a, QuaternionInput<T> b) {
   const auto pa = pointers(a), pb = pointers(b);
-  const std::array<const T*, 8> in = {pa[0], pa[1], pa[2], pa[3], pb[0], pb[1], pb[2], pb[3]};
-  const std::array<T, 8> pad = {1, 0, 0, 0, 1, 0, 0, 0};
-  simd::for_each_block<T, 8, 4>(n, in, pad, pointers(out),
+  return {pa[0], pa[1], pa[2], pa[3], pb[0], pb[1], pb[2], pb[3]};
+}
+template <class T>
+constexpr std::array<T, 8> kTwoIdentitiesPad = {1, 0, 0, 0, 1, 0, 0, 0};
+
+template <class T>
+void multiply(QuaternionInput<T> a, QuaternionInput<T> b, MutableQuaternionSpan<T> out) {
+  const std::size_t n = checked_two_inputs<T>("multiply", a, b, out);
+  simd::for_each_block<T, 8, 4>(n, pointers<T>(a, b), kTwoIdentitiesPad<T>, pointers(out),
                                 [](const std::array<Batch<T>, 8>& x, Q4<T>& o) {
                                   hamilton<T>(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], o);
                                 });
@@ -121,15 +133,9 @@ void multiply(QuaternionInput<T> a, const QuaternionT<T>& b, MutableQuaternionSp
 
 template <class T>
 void compose_normalized(QuaternionInput<T> a, const QuaternionT<T>& t, QuaternionInput<T> b, MutableQuaternionSpan<T> out) {
-  constexpr const char* f = "compose_normalized";
-  const std::size_t n = checked_pair<T>(f, a, "a", out);
-  simd::check_size(f, "b", simd::checked_size<T>(f, "b", b), "a", n);
-  simd::check_overlap(f, out, b, "b");
-  const auto pa = pointers(a), pb = pointers(b);
-  const std::array<const T*, 8> in = {pa[0], pa[1], pa[2], pa[3], pb[0], pb[1], pb[2], pb[3]};
-  const std::array<T, 8> pad = {1, 0, 0, 0, 1, 0, 0, 0};
+  const std::size_t n = checked_two_inputs<T>("compose_normalized", a, b, out);
   const Batch<T> tw(t.w), tx(t.x), ty(t.y), tz(t.z), one(T(1));
-  simd::for_each_block<T, 8, 4>(n, in, pad, pointers(out), [&](const std::array<Batch<T>, 8>& x, Q4<T>& o) {
+  simd::for_each_block<T, 8, 4>(n, pointers<T>(a, b), kTwoIdentitiesPad<T>, pointers(out), [&](const std::array<Batch<T>, 8>& x, Q4<T>& o) {
     Q4<T> at;
     hamilton<T>(x[0], x[1], x[2], x[3], tw, tx, ty, tz, at);
     Q4<T> p;
