@@ -4,7 +4,6 @@ form with numpy's Bessel I0), its gradient by central differences, densities by 
 Monte-Carlo estimates with their standard errors (critical value: 5 standard errors, a false alarm
 below 1e-6 per check). Seeded throughout.
 """
-import threading
 
 import numpy as np
 import pytest
@@ -198,18 +197,9 @@ def test_bad_input_raises_value_error_naming_the_problem():
         assert words in str(info.value), (words, str(info.value))
 
 
-def test_threads_run_side_by_side_with_the_gil_released():
+def test_threads_run_side_by_side_with_the_gil_released(in_threads):
     b = bmm.Bingham([-50, -20, -5], np.eye(4))
     expected = [b.sample(200_000, seed=s) for s in range(4)]
-    results = [None] * 4
-
-    def work(i):
-        results[i] = b.sample(200_000, seed=i)
-
-    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    results = in_threads(lambda i: b.sample(200_000, seed=i), 4)
     for got, want in zip(results, expected):
         assert np.array_equal(got, want)

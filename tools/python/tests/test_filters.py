@@ -3,7 +3,6 @@ mixture density as numpy's log-sum-exp of its components, p_G by its closed form
 mixture's second moment and normalization by Monte Carlo (5 standard errors), the MAP against the
 best of a fresh sample, and the filters on seeded synthetic sequences (MAP within a few degrees).
 """
-import threading
 
 import numpy as np
 import pytest
@@ -148,7 +147,7 @@ def test_filters_find_the_truth_repeat_for_a_seed_and_thread_count():
     assert mr.steps == 0
 
 
-def test_filters_in_python_threads_give_the_sequential_results():
+def test_filters_in_python_threads_give_the_sequential_results(in_threads):
     model = bmm.GaussianMeasurementModel()
     zs = qmul(bmm.gaussian_noise(-300).sample(5, seed=1), np.array([0.5, 0.5, 0.5, 0.5]))
 
@@ -159,16 +158,7 @@ def test_filters_in_python_threads_give_the_sequential_results():
         return f.particles
 
     expected = [run(s) for s in range(3)]
-    results = [None] * 3
-
-    def work(i):
-        results[i] = run(i)
-
-    threads = [threading.Thread(target=work, args=(i,)) for i in range(3)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    results = in_threads(run, 3)
     for got, want in zip(results, expected):
         assert np.array_equal(got, want)
 
