@@ -28,6 +28,33 @@ Precision precision_of(const std::string& p) {
   throw std::invalid_argument("weighting_precision: '" + p + "' is not one of float32, float64");
 }
 
+// The option names of the Python constructors, as the C++ enumerators are spelled.
+ResamplingScheme resampling_of(const std::string& s) {
+  if (s == "systematic") return ResamplingScheme::systematic;
+  if (s == "multinomial") return ResamplingScheme::multinomial;
+  if (s == "stratified") return ResamplingScheme::stratified;
+  if (s == "residual") return ResamplingScheme::residual;
+  throw std::invalid_argument("resampling: '" + s + "' is not one of systematic, multinomial, stratified, residual");
+}
+
+MixtureFitMethod fit_of(const std::string& s) {
+  if (s == "sample_consensus") return MixtureFitMethod::sample_consensus;
+  if (s == "em") return MixtureFitMethod::em;
+  throw std::invalid_argument("fit: '" + s + "' is not one of sample_consensus, em");
+}
+
+SamplingMethod sampling_of(const std::string& s) {
+  if (s == "exact") return SamplingMethod::exact;
+  if (s == "mh") return SamplingMethod::metropolis_hastings;
+  throw std::invalid_argument("sampling: '" + s + "' is not one of exact, mh");
+}
+
+ReductionMethod reduction_of(const std::string& s) {
+  if (s == "runnalls") return ReductionMethod::runnalls;
+  if (s == "pruning") return ReductionMethod::pruning;
+  throw std::invalid_argument("reduction: '" + s + "' is not one of runnalls, pruning");
+}
+
 // The filter methods shared by both classes.
 template <class Filter, class Class>
 void bind_common(Class& c) {
@@ -91,42 +118,55 @@ void bind_filters(py::module_& m) {
 
   py::class_<SmcFilter> smc(m, "SmcFilter",
                             "The SMC filter (II.C.2): particles, seed, threads (0: all cores), weighting_precision\n"
-                            "('float32' or 'float64'); the same seed gives the same result on any thread count.\n"
+                            "('float32' or 'float64'), the built-in stages' methods resampling ('systematic',\n"
+                            "'multinomial', 'stratified', 'residual'), fit ('sample_consensus', 'em'), sampling\n"
+                            "('exact', 'mh'); the same seed gives the same result on any thread count.\n"
                             "Stages written in Python replace the built-in ones: resampler.resample(particles, log_weights,\n"
                             "seed) -> offspring counts (M,); fitter.fit(samples, weights, seed) -> BinghamMixture (at most\n"
                             "fitter.max_components, default DEFAULT_FITTER_COMPONENTS); sampler.sample(posterior, n, seed)\n"
                             "-> (n, 4) unit quaternions.");
   smc.def(py::init([](std::size_t particles, std::uint64_t seed, int threads, const std::string& precision,
+                       const std::string& resampling, const std::string& fit, const std::string& sampling,
                        const py::object& resampler, const py::object& fitter, const py::object& sampler) {
             SmcOptions o;
             o.particles = particles;
             o.seed = seed;
             o.threads = threads;
             o.weighting_precision = precision_of(precision);
+            o.resampling.scheme = resampling_of(resampling);
+            o.fit.method = fit_of(fit);
+            o.sampling.method = sampling_of(sampling);
             SmcStages stages = smc_stages(resampler, fitter, sampler);
             py::gil_scoped_release release;  // the constructor draws the first prior (a Python sampler takes the GIL)
             return std::make_unique<SmcFilter>(o, std::move(stages));
           }),
           py::arg("particles") = SmcOptions{}.particles, py::arg("seed") = 0, py::arg("threads") = 0,
-          py::arg("weighting_precision") = "float32", py::arg("resampler") = py::none(), py::arg("fitter") = py::none(),
-          py::arg("sampler") = py::none())
+          py::arg("weighting_precision") = "float32", py::arg("resampling") = "systematic",
+          py::arg("fit") = "sample_consensus", py::arg("sampling") = "exact", py::arg("resampler") = py::none(),
+          py::arg("fitter") = py::none(), py::arg("sampler") = py::none())
       .def_property_readonly("particles", [](const SmcFilter& f) { return to_rows(f.particles()); },
                              "The particles, an (M, 4) array (a copy)");
   bind_common<SmcFilter>(smc);
 
   py::class_<MultiplyReduceFilter> mr(m, "MultiplyReduceFilter",
                                       "Multiply & reduce (II.C.1): exact product weights, Runnalls reduction to n_max\n"
-                                      "components; threads (0: all cores). A reducer written in Python replaces Runnalls':\n"
+                                      "components (reduction 'runnalls' or 'pruning'; exact_product_weights=False drops the\n"
+                                      "product integrals, as the older C library did); threads (0: all cores). A reducer\n"
+                                      "written in Python replaces the built-in one:\n"
                                       "reducer.reduce(mixture, n_max) -> BinghamMixture of 1..n_max components.");
-  mr.def(py::init([](std::size_t n_max, int threads, const py::object& reducer) {
+  mr.def(py::init([](std::size_t n_max, int threads, const std::string& reduction, bool exact_product_weights,
+                      const py::object& reducer) {
            MultiplyReduceOptions o;
            o.n_max = n_max;
            o.threads = threads;
+           o.reduction.method = reduction_of(reduction);
+           o.exact_product_weights = exact_product_weights;
            MultiplyReduceStages stages = multiply_reduce_stages(reducer);
            py::gil_scoped_release release;
            return std::make_unique<MultiplyReduceFilter>(o, std::move(stages));
          }),
-         py::arg("n_max") = MultiplyReduceOptions{}.n_max, py::arg("threads") = 0, py::arg("reducer") = py::none());
+         py::arg("n_max") = MultiplyReduceOptions{}.n_max, py::arg("threads") = 0, py::arg("reduction") = "runnalls",
+         py::arg("exact_product_weights") = true, py::arg("reducer") = py::none());
   bind_common<MultiplyReduceFilter>(mr);
 }
 

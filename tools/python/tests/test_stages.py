@@ -189,3 +189,34 @@ def test_bad_stage_output_is_refused_and_the_filter_keeps_its_state():
         bmm.MultiplyReduceFilter(reducer=object())
     with pytest.raises(ValueError, match="max_components = 0"):
         bmm.SmcFilter(fitter=type("F", (), {"max_components": 0, "fit": lambda self, q, w, s: None})())
+
+
+def test_the_builtin_pruning_keeps_what_the_python_pruning_keeps():
+    ms = measurements()
+    builtin, python = bmm.MultiplyReduceFilter(n_max=3, reduction="pruning"), bmm.MultiplyReduceFilter(
+        n_max=3, reducer=Pruning())
+    for m in ms:
+        builtin.step(m)
+        python.step(m)
+        np.testing.assert_allclose(np.sort(builtin.posterior.weights), np.sort(python.posterior.weights), rtol=1e-12)
+    assert not np.array_equal(run(bmm.MultiplyReduceFilter(n_max=3, exact_product_weights=False)),
+                              run(bmm.MultiplyReduceFilter(n_max=3)))
+
+
+@pytest.mark.parametrize("options", [dict(resampling="residual"), dict(resampling="multinomial"),
+                                     dict(resampling="stratified"), dict(fit="em"), dict(sampling="mh")])
+def test_the_builtin_stage_methods_take_effect(options):
+    default = run(bmm.SmcFilter(particles=20000, seed=3))
+    maps = run(bmm.SmcFilter(particles=20000, seed=3, **options))
+    assert not np.array_equal(maps, default)
+    assert angle_deg(maps[-1], [1, 0, 0, 0]) < 5
+
+
+def test_unknown_stage_methods_are_refused():
+    for options, words in [(dict(resampling="best"), "resampling: 'best' is not one of systematic"),
+                           (dict(fit="kmeans"), "fit: 'kmeans' is not one of sample_consensus, em"),
+                           (dict(sampling="gibbs"), "sampling: 'gibbs' is not one of exact, mh")]:
+        with pytest.raises(ValueError, match=words):
+            bmm.SmcFilter(**options)
+    with pytest.raises(ValueError, match="reduction: 'west' is not one of runnalls, pruning"):
+        bmm.MultiplyReduceFilter(reduction="west")
