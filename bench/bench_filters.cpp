@@ -8,23 +8,12 @@
 
 #include <benchmark/benchmark.h>
 
+#include "view_scenes.hpp"
+
 #include <cmath>
-#include <numbers>
 #include <vector>
 
 namespace {
-
-// 28 directions spread over the upper half-sphere (a Fibonacci lattice), as the paper's training views.
-std::vector<Eigen::Vector3d> half_sphere_directions(int n) {
-  std::vector<Eigen::Vector3d> d;
-  const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
-  for (int i = 0; i < n; ++i) {
-    const double z = 1 - (i + 0.5) / n;  // (0, 1]
-    const double r = std::sqrt(1 - z * z);
-    d.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
-  }
-  return d;
-}
 
 // A view measurement: camera looking at the object along -c, class probabilities peaked on view 0
 // with some confusion spread over the others.
@@ -39,7 +28,7 @@ bmm::BinghamMixture view_measurement(const bmm::ViewClassificationModel& model, 
 // The view-classification model over those 28 directions.
 bmm::ViewClassificationModel view_model() {
   bmm::ViewModelOptions vo;
-  vo.directions = half_sphere_directions(28);
+  vo.directions = bmm_bench::half_sphere_directions(28);
   return bmm::ViewClassificationModel(vo);
 }
 

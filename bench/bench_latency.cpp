@@ -15,11 +15,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <new>
-#include <numbers>
 #include <string>
 #include <vector>
 
 #include "counting_allocator.hpp"  // counts every operator new and malloc of this program
+#include "view_scenes.hpp"
 
 namespace {
 
@@ -29,43 +29,9 @@ std::size_t steps_from_environment() {
   return static_cast<std::size_t>(std::max(2L, n));
 }
 
-// 28 training directions over the upper half-sphere (a Fibonacci lattice), as the paper's views.
-std::vector<Eigen::Vector3d> half_sphere_directions(int n) {
-  std::vector<Eigen::Vector3d> d;
-  const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
-  for (int i = 0; i < n; ++i) {
-    const double z = 1 - (i + 0.5) / n;
-    const double r = std::sqrt(1 - z * z);
-    d.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
-  }
-  return d;
-}
-
-/// One object seen from a camera that visits the training views in a fixed pseudo-random order; the
-/// classifier puts 0.8 on the true view and shares 0.2 over the rest. All measurement mixtures are
-/// built before timing (a robot's perception stage makes them).
-std::vector<bmm::BinghamMixture> view_sequence(std::size_t steps) {
-  const std::vector<Eigen::Vector3d> directions = half_sphere_directions(28);
-  bmm::ViewModelOptions vo;
-  vo.directions = directions;
-  const bmm::ViewClassificationModel model(vo);
-  const bmm::Quaternion truth = bmm::Quaternion(0.9, 0.1, -0.3, 0.2).normalized();
-  std::vector<bmm::BinghamMixture> z;
-  z.reserve(steps);
-  for (std::size_t t = 0; t < steps; ++t) {
-    const std::size_t view = (11 * t + 3) % directions.size();
-    const Eigen::Vector3d c = truth.rotate(directions[view]);
-    const bmm::Quaternion camera = bmm::shortest_arc(Eigen::Vector3d(0, 0, 1), -c);  // -R_cam e_z = c
-    std::vector<double> p(directions.size(), 0.2 / (directions.size() - 1));
-    p[view] = 0.8;
-    z.push_back(model.measurement_mixture(camera, p));
-  }
-  return z;
-}
-
 void run_sequence(benchmark::State& state, bmm::OrientationFilter& filter) {
   const std::size_t steps = steps_from_environment();
-  const std::vector<bmm::BinghamMixture> z = view_sequence(steps);
+  const std::vector<bmm::BinghamMixture> z = bmm_bench::view_sequence(steps);
   std::vector<double> latency_ms(steps);
   long allocations_after_first = 0, allocations_before = 0;
   for (auto _ : state) {

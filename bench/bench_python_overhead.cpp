@@ -9,8 +9,9 @@
 
 #include <benchmark/benchmark.h>
 
+#include "view_scenes.hpp"
+
 #include <cmath>
-#include <numbers>
 #include <vector>
 
 namespace {
@@ -47,14 +48,8 @@ BENCHMARK(BM_python_baseline_sample)->Unit(benchmark::kMicrosecond)->UseRealTime
 // bench_filters.cpp's SMC case: 28 directions on a Fibonacci half-sphere lattice, probabilities 0.7
 // on view k and 0.3 spread over the others, camera (cos a, 0.6 sin a, 0.8 sin a, 0), a = 0.3 k.
 void BM_python_baseline_smc_step(benchmark::State& state) {
-  std::vector<Eigen::Vector3d> directions;
-  const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
-  for (int i = 0; i < 28; ++i) {
-    const double z = 1 - (i + 0.5) / 28, r = std::sqrt(1 - z * z);
-    directions.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
-  }
   bmm::ViewModelOptions vo;
-  vo.directions = directions;
+  vo.directions = bmm_bench::half_sphere_directions(28);
   const bmm::ViewClassificationModel model(vo);
   bmm::SmcOptions o;
   o.particles = kRows;
