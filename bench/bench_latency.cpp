@@ -5,6 +5,7 @@
 //
 //   bench/bench_latency [--benchmark_filter=smc|mr]    (BMM_LATENCY_STEPS=N to change the 1,000)
 #include "bmm/engine/filters.hpp"
+#include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
 
 #include <benchmark/benchmark.h>
@@ -66,6 +67,43 @@ void BM_latency_smc_views28(benchmark::State& state) {
   run_sequence(state, filter);
 }
 BENCHMARK(BM_latency_smc_views28)->ArgNames({"threads"})->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+
+// Start-up: constructing an SMC filter (100k particles) and a MapEstimator (50k samples), the first
+// step and the first MAP, against the median of the next seven steps and MAPs (the steady state).
+void BM_startup_smc_views28(benchmark::State& state) {
+  using clock = std::chrono::steady_clock;
+  const auto ms = [](clock::time_point t0) { return std::chrono::duration<double, std::milli>(clock::now() - t0).count(); };
+  const std::vector<bmm::BinghamMixture> z = bmm_bench::view_sequence(8);
+  double construct = 0, first_step = 0, first_map = 0;
+  std::vector<double> steps, maps;
+  for (auto _ : state) {
+    auto t0 = clock::now();
+    bmm::SmcOptions o;
+    o.particles = 100000;
+    o.threads = static_cast<int>(state.range(0));
+    bmm::SmcFilter filter(o);
+    bmm::MapEstimator map_estimator;
+    construct = ms(t0);
+    for (std::size_t t = 0; t < z.size(); ++t) {
+      t0 = clock::now();
+      filter.step(z[t]);
+      (t == 0 ? first_step : steps.emplace_back()) = ms(t0);
+      t0 = clock::now();
+      benchmark::DoNotOptimize(map_estimator.estimate(filter.posterior(), t));
+      (t == 0 ? first_map : maps.emplace_back()) = ms(t0);
+    }
+  }
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  state.counters["construct_ms"] = construct;
+  state.counters["first_step_ms"] = first_step;
+  state.counters["steady_step_ms"] = median(steps);
+  state.counters["first_map_ms"] = first_map;
+  state.counters["steady_map_ms"] = median(maps);
+}
+BENCHMARK(BM_startup_smc_views28)->ArgNames({"threads"})->Arg(2)->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_latency_mr_views28_nmax10(benchmark::State& state) {
   bmm::MultiplyReduceOptions o;

@@ -16,7 +16,15 @@ namespace bmm {
 /// Cache-line (and AVX-512 register) alignment of every SoA array.
 inline constexpr std::size_t kSimdAlignment = 64;
 
-/// std::allocator replacement that aligns to `Alignment` bytes.
+namespace detail {
+/// Allocations of at least this many bytes are faulted in at once (Linux: madvise
+/// MADV_POPULATE_WRITE) rather than page by page on first touch.
+inline constexpr std::size_t kPopulateBytes = std::size_t{256} << 10;
+/// ::operator new(bytes, alignment), large allocations faulted in at once (kernels/src/memory.cpp).
+void* allocate_aligned(std::size_t bytes, std::size_t alignment);
+}  // namespace detail
+
+/// std::allocator replacement that aligns to `Alignment` bytes (and faults large buffers in at once).
 template <class T, std::size_t Alignment = kSimdAlignment>
 struct AlignedAllocator {
   using value_type = T;
@@ -27,9 +35,7 @@ struct AlignedAllocator {
   AlignedAllocator() noexcept = default;
   template <class U>
   AlignedAllocator(const AlignedAllocator<U, Alignment>&) noexcept {}
-  T* allocate(std::size_t n) {
-    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{Alignment}));
-  }
+  T* allocate(std::size_t n) { return static_cast<T*>(detail::allocate_aligned(n * sizeof(T), Alignment)); }
   void deallocate(T* p, std::size_t) noexcept { ::operator delete(p, std::align_val_t{Alignment}); }
   template <class U>
   bool operator==(const AlignedAllocator<U, Alignment>&) const noexcept {
