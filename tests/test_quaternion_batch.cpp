@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -449,6 +450,51 @@ TEST_CASE_TEMPLATE("conversions to and from Eigen keep the (w, x, y, z) meaning"
   }
   const Eigen::Matrix<T, 3, 5> wrong = Eigen::Matrix<T, 3, 5>::Zero();
   CHECK_THROWS_AS(bmm::from_eigen(wrong), std::invalid_argument);
+}
+
+TEST_CASE_TEMPLATE("from_rows and to_rows: exact copies, the unit band's verdict in every lane and tail", T, float,
+                   double) {
+  std::mt19937_64 rng(8);
+  for (std::size_t n : kSizes) {
+    const auto q = random_units<T>(n, rng, 0);
+    std::vector<T> rows(4 * n);
+    bmm::to_rows(q.view(), rows.data());
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto e = q.view()[i];
+      REQUIRE(rows[4 * i] == e.w);
+      REQUIRE(rows[4 * i + 1] == e.x);
+      REQUIRE(rows[4 * i + 2] == e.y);
+      REQUIRE(rows[4 * i + 3] == e.z);
+    }
+    QuaternionArray<T> back(n);
+    REQUIRE(bmm::from_rows(rows.data(), back.mutable_view()));  // unit within one rounding of T
+    for (std::size_t i = 0; i < n; ++i) REQUIRE(back[i] == q.view()[i]);
+    // One bad row at every position (every lane of a register and the tail): NaN, infinity, a norm
+    // just outside the tolerance, zero; the copy is still complete.
+    for (std::size_t bad = 0; bad < n; bad += (n > 40 ? 97 : 1)) {
+      for (const T v : {std::numeric_limits<T>::quiet_NaN(), std::numeric_limits<T>::infinity(), T(0)}) {
+        std::vector<T> r = rows;
+        r[4 * bad + (bad % 4)] = v;
+        if (v == T(0)) std::fill_n(r.begin() + 4 * bad, 4, T(0));
+        REQUIRE_FALSE(bmm::from_rows(r.data(), back.mutable_view()));
+        const auto last = back[n - 1];  // the copy went on past the bad row (NaN compared by its bits)
+        const T got[4] = {last.w, last.x, last.y, last.z};
+        REQUIRE(std::memcmp(got, r.data() + 4 * n - 4, sizeof got) == 0);
+      }
+      std::vector<T> r = rows;
+      const T scale = T(1 + 3 * bmm::kUnitNormTolerance);  // |q| = 1 + 3e-6: outside
+      for (std::size_t k = 0; k < 4; ++k) r[4 * bad + k] *= scale;
+      REQUIRE_FALSE(bmm::from_rows(r.data(), back.mutable_view()));
+    }
+  }
+  // The band lies inside the exact check |(|q| - 1)| <= tol: its edges pass that check.
+  CHECK(std::abs(std::sqrt(bmm::kUnitBandLow) - 1) <= bmm::kUnitNormTolerance);
+  CHECK(std::abs(std::sqrt(bmm::kUnitBandHigh) - 1) <= bmm::kUnitNormTolerance);
+  // A row of norm 1 + tol / 2 is accepted (double).
+  const double h = 1 + bmm::kUnitNormTolerance / 2;
+  const double row[4] = {h, 0, 0, 0};
+  QuaternionArray<double> one(1);
+  CHECK(bmm::from_rows(row, one.mutable_view()));
 }
 
 TEST_CASE("bad arguments: mismatched sizes and partial overlap are rejected with the sizes named") {

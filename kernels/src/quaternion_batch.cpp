@@ -146,6 +146,43 @@ void compose_normalized(QuaternionInput<T> a, const QuaternionT<T>& t, Quaternio
   });
 }
 
+// Plain loops: the compiler vectorizes them for the kernels' target (strided loads, no branch).
+template <class T>
+bool from_rows(const T* rows, MutableQuaternionSpan<T> out) {
+  const std::size_t n = simd::checked_size<T>("from_rows", "out", out);
+  T* __restrict w = out.w.data();
+  T* __restrict x = out.x.data();
+  T* __restrict y = out.y.data();
+  T* __restrict z = out.z.data();
+  bool inside = true;
+  for (std::size_t i = 0; i < n; ++i) {
+    const T* r = rows + 4 * i;
+    const double n2 = double(r[0]) * r[0] + double(r[1]) * r[1] + double(r[2]) * r[2] + double(r[3]) * r[3];
+    inside &= (n2 >= kUnitBandLow) & (n2 <= kUnitBandHigh);
+    w[i] = r[0];
+    x[i] = r[1];
+    y[i] = r[2];
+    z[i] = r[3];
+  }
+  return inside;
+}
+
+template <class T>
+void to_rows(QuaternionInput<T> q, T* rows) {
+  const std::size_t n = simd::checked_size<T>("to_rows", "q", q);
+  const T* __restrict w = q.w.data();
+  const T* __restrict x = q.x.data();
+  const T* __restrict y = q.y.data();
+  const T* __restrict z = q.z.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    T* r = rows + 4 * i;
+    r[0] = w[i];
+    r[1] = x[i];
+    r[2] = y[i];
+    r[3] = z[i];
+  }
+}
+
 template <class T>
 void conjugate(QuaternionInput<T> in, MutableQuaternionSpan<T> out) {
   const std::size_t n = checked_pair<T>("conjugate", in, "in", out);
@@ -270,6 +307,8 @@ void angular_distance_deg(const QuaternionT<T>& ref, QuaternionInput<T> b,
                           ComponentOutput<T>);                                                    \
   template void rotate<T>(QuaternionInput<T>, const Eigen::Matrix<T, 3, 1>&, ComponentOutput<T>,  \
                           ComponentOutput<T>, ComponentOutput<T>);                                \
+  template bool from_rows<T>(const T*, MutableQuaternionSpan<T>);                                 \
+  template void to_rows<T>(QuaternionInput<T>, T*);                                               \
   template void angular_distance_deg<T>(QuaternionInput<T>, QuaternionInput<T>, std::span<T>);    \
   template void angular_distance_deg<T>(const QuaternionT<T>&, QuaternionInput<T>,                \
                                         std::type_identity_t<std::span<T>>);

@@ -1,5 +1,11 @@
 #include "arrays.hpp"
 
+#include "bmm/kernels/quaternion_batch.hpp"
+
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
+
 namespace bmm::python {
 
 py::array as_array(const py::object& a, const std::string& name) {
@@ -45,11 +51,17 @@ Rows rows_of(const py::array& a, py::ssize_t k, const std::string& name) {
 py::array_t<double> to_rows(QuaternionSpan<double> q) {
   py::array_t<double> out({static_cast<py::ssize_t>(q.size()), py::ssize_t{4}});
   double* d = out.mutable_data();
-  for (std::size_t i = 0; i < q.size(); ++i) {
-    d[4 * i] = q.w[i];
-    d[4 * i + 1] = q.x[i];
-    d[4 * i + 2] = q.y[i];
-    d[4 * i + 3] = q.z[i];
+  if (q.size() < kParallelRows) {
+    bmm::to_rows(q, d);
+    return out;
+  }
+  {
+    py::gil_scoped_release release;
+    const std::size_t blocks = (q.size() + kParallelRows - 1) / kParallelRows;
+    oneapi::tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
+      const std::size_t start = b * kParallelRows;
+      bmm::to_rows(q.subspan(start, std::min(kParallelRows, q.size() - start)), d + 4 * start);
+    });
   }
   return out;
 }

@@ -3,6 +3,7 @@
 // translates std::invalid_argument) naming the argument, its shape or the first bad row; the data are
 // copied once in C++ (row-major (N, 4) to structure-of-arrays), never touched per element in Python.
 #include "bmm/kernels/quaternion.hpp"
+#include "bmm/kernels/quaternion_batch.hpp"
 #include "bmm/kernels/soa.hpp"
 
 #include <oneapi/tbb/parallel_for.h>
@@ -58,33 +59,12 @@ void check_finite(const T* data, std::size_t rows, std::size_t k, const std::str
 
 /// An (N, 4) or (4,) array of unit quaternions (within kUnitNormTolerance) as structure-of-arrays,
 /// into `out` (resized to `rows`; its storage reused).
-/// Copies `rows` rows (w, x, y, z) into `out` (size >= rows) in one branch-free pass (it
-/// vectorizes) and returns whether every |q|^2 lies in a band slightly inside
-/// [(1 - tol)^2, (1 + tol)^2], tol = kUnitNormTolerance (NaN and infinity fall outside). false
-/// leaves the verdict to the exact per-row check of quaternions_into.
-template <class T>
-bool copy_rows_in_unit_band(const T* data, std::size_t rows, MutableQuaternionSpan<T> out) {
-  constexpr double lo = (1 - kUnitNormTolerance) * (1 - kUnitNormTolerance) * (1 + 1e-12);
-  constexpr double hi = (1 + kUnitNormTolerance) * (1 + kUnitNormTolerance) * (1 - 1e-12);
-  bool inside = true;
-  for (std::size_t i = 0; i < rows; ++i) {
-    const T* r = data + 4 * i;
-    const double n2 = double(r[0]) * r[0] + double(r[1]) * r[1] + double(r[2]) * r[2] + double(r[3]) * r[3];
-    inside &= (n2 >= lo) & (n2 <= hi);
-    out.w[i] = r[0];
-    out.x[i] = r[1];
-    out.y[i] = r[2];
-    out.z[i] = r[3];
-  }
-  return inside;
-}
-
 template <class T>
 void quaternions_into(const py::array_t<T, py::array::c_style>& q, std::size_t rows, const std::string& name,
                       QuaternionArray<T>& out) {
   const T* data = q.data();
   out.resize(rows);
-  if (copy_rows_in_unit_band(data, rows, out.mutable_view())) return;
+  if (bmm::from_rows(data, out.mutable_view())) return;  // one vectorized pass; else the exact check below
   check_finite(data, rows, 4, name);
   for (std::size_t i = 0; i < rows; ++i) {
     const T* r = data + 4 * i;
@@ -114,7 +94,11 @@ QuaternionArray<T>& thread_buffer() {
   return buffer;
 }
 
-/// Structure-of-arrays quaternions as a new (N, 4) float64 array.
+/// Rows per parallel block of the conversions of many rows.
+inline constexpr std::size_t kParallelRows = 16384;
+
+/// Structure-of-arrays quaternions as a new (N, 4) float64 array (TBB-parallel for many rows, the
+/// GIL released).
 py::array_t<double> to_rows(QuaternionSpan<double> q);
 
 /// Small fixed-size values.
@@ -147,7 +131,7 @@ py::array_t<T> log_density_rows(const Density& d, const py::array& q, std::size_
       QuaternionArray<T>& x = thread_buffer<T, 0>();
       x.resize(kLogDensityBlock);
       const MutableQuaternionSpan<T> v = x.mutable_view();
-      if (!copy_rows_in_unit_band(data + 4 * start, n, v)) {
+      if (!bmm::from_rows(data + 4 * start, v.subspan(0, n))) {
         outside.store(true, std::memory_order_relaxed);
         return;
       }

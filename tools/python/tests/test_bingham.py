@@ -203,3 +203,26 @@ def test_threads_run_side_by_side_with_the_gil_released(in_threads):
     results = in_threads(lambda i: b.sample(200_000, seed=i), 4)
     for got, want in zip(results, expected):
         assert np.array_equal(got, want)
+
+
+def test_log_density_blocks_name_the_first_bad_row_and_take_rows_at_the_tolerance():
+    b = bmm.Bingham([-40, -12, -3], np.eye(4))
+    Q = b.sample(20000, seed=4)  # several TBB blocks of rows
+    expected = b.log_density(Q)
+    for bad in (0, 4095, 4096, 12345, 19999):
+        for value in (np.nan, np.inf, 2.0):
+            R = Q.copy()
+            R[bad, bad % 4] = value
+            with pytest.raises(ValueError, match=f"row {bad} (has norm|is not finite)"):
+                b.log_density(R)
+    R = Q.copy()
+    # |q| = 1 + 1e-6 - 1e-13: inside the tolerance 1e-6 but outside the band of the one-pass check
+    # (kUnitBandHigh), so the exact per-row check decides, and takes them.
+    R[[7, 19999]] *= 1 + 1e-6 - 1e-13
+    got = b.log_density(R)
+    assert np.all(np.isfinite(got))
+    keep = np.ones(len(Q), bool)
+    keep[[7, 19999]] = False
+    np.testing.assert_array_equal(got[keep], expected[keep])  # element-wise: blocks change no bits
+    # The same rows one at a time (the single-row path) give the same bits as the blocked call.
+    np.testing.assert_array_equal([b.log_density(q) for q in R[:5]], got[:5])

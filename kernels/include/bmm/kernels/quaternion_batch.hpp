@@ -114,6 +114,27 @@ void angular_distance_deg(const QuaternionT<T>& ref, QuaternionInput<T> b,
                           std::type_identity_t<std::span<T>> out);
 
 // ---------------------------------------------------------------------------------------------
+// Row-major records (w, x, y, z, w, x, ...: a numpy (N, 4) array, a file's rows) to and from the
+// structure of arrays, in one pass compiled for the kernels' target.
+// ---------------------------------------------------------------------------------------------
+
+/// The band of |q|^2 that from_rows accepts: strictly inside [(1 - tol)^2, (1 + tol)^2],
+/// tol = kUnitNormTolerance, by a relative 1e-12 (so a row it accepts passes the exact |q| check).
+inline constexpr double kUnitBandLow = (1 - kUnitNormTolerance) * (1 - kUnitNormTolerance) * (1 + 1e-12);
+inline constexpr double kUnitBandHigh = (1 + kUnitNormTolerance) * (1 + kUnitNormTolerance) * (1 - 1e-12);
+
+/// out[i] = (rows[4i], rows[4i + 1], rows[4i + 2], rows[4i + 3]) for i < out.size(), exact; returns
+/// whether every |out[i]|^2 (accumulated in double) lies in [kUnitBandLow, kUnitBandHigh]: false
+/// for any row outside it, NaN and infinity included (the copy is complete either way; the caller
+/// then checks the rows one by one for its message). `rows` must not overlap `out`.
+template <class T>
+bool from_rows(const T* rows, MutableQuaternionSpan<T> out);
+
+/// rows[4i..4i + 3] = (q[i].w, q[i].x, q[i].y, q[i].z), exact. `rows` must not overlap `q`.
+template <class T>
+void to_rows(QuaternionInput<T> q, T* rows);
+
+// ---------------------------------------------------------------------------------------------
 // Conversions to and from Eigen. Eigen::Quaternion stores coeffs() as (x, y, z, w); the SoA views
 // and the 4 x n matrix are (w, x, y, z) (matrix rows w, x, y, z, one quaternion per column).
 //
