@@ -23,6 +23,7 @@
 
 #include "cli_process.hpp"
 #include "fuse_output.hpp"
+#include "png_pixels.hpp"
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
@@ -405,6 +406,21 @@ TEST_CASE("plot-errors --legend-below: the baseline curves of fuse, the legend u
   CHECK(be32(16) == 640);
   CHECK(be32(20) == 400 + 3 * 20 + 8 + 8);
   CHECK(summary["height"].get<int>() == 400 + 3 * 20 + 8 + 8);
+  // The legend box under the plot, 2 pixels below it and left-aligned with the plot area (100 pixels
+  // in): its black left edge, and per curve a swatch in the curve's colour (Tableau's blue, orange,
+  // green) and the label to its right.
+  const bmm::test::PngPixels pixels = bmm::test::read_png_pixels(png);
+  const auto black = [](bmm::test::Colour c) { return c == bmm::test::Colour{0, 0, 0}; };
+  const int left = 100, top = 402;
+  CHECK(pixels.count(left, top, left, top + 3 * 20 + 8, black) == 3 * 20 + 9);
+  CHECK(pixels.count(left, top, left + 40, top, black) == 41);
+  const std::vector<bmm::test::Colour> colours = {{31, 119, 180}, {255, 127, 14}, {44, 160, 44}};
+  for (int k = 0; k < 3; ++k) {
+    CAPTURE(k);
+    const int row = top + 6 + 20 * k;
+    CHECK(pixels.count(left + 6, row + 7, left + 26, row + 7, [&](bmm::test::Colour c) { return c == colours[k]; }) == 21);
+    CHECK(pixels.count(left + 32, row, left + 120, row + 15, bmm::test::dark) > 20);
+  }
   // Both legend flags make no sense together.
   args.push_back("--no-legend");
   const Run r = run_bmm(dir, args);

@@ -14,9 +14,11 @@ list(REMOVE_ITEM cli_sources ${fuse_sources})
 add_executable(bmm_cli ${cli_sources})
 set_target_properties(bmm_cli PROPERTIES OUTPUT_NAME bmm)
 target_link_libraries(bmm_cli PRIVATE bmm_fuse bmm::experiments)
-# PNG output of `bmm egi` and `bmm plot-errors` (Debian: libpng-dev); the library does not use it.
-find_package(PNG REQUIRED)
-target_link_libraries(bmm_cli PRIVATE PNG::PNG)
+# The PNG figures of `bmm egi` and `bmm plot-errors` are drawn with cairo (Debian: libcairo2-dev); the
+# library does not use it.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+target_link_libraries(bmm_cli PRIVATE PkgConfig::CAIRO)
 bmm_target_warnings(bmm_cli)
 target_compile_definitions(bmm_cli PRIVATE BMM_VERSION="${PROJECT_VERSION}")
 # Optional MPI (Debian: libopenmpi-dev): `mpirun -n R bmm sweep ...` splits the grid across ranks. The

@@ -1,9 +1,10 @@
 // bmm egi: the EGI plot of a Bingham or a Bingham mixture (paper Figs. 1-2, bmm/experiments/egi.hpp) as a
-// PNG heat map with a colour bar; a JSON summary (peak direction and density) goes to stdout.
+// PNG heat map with a colour bar, drawn with cairo (figures.hpp); a JSON summary (peak direction and
+// density) goes to stdout.
 #include "common.hpp"
+#include "figures.hpp"
 #include "limits.hpp"
 #include "png.hpp"
-#include "raster.hpp"
 
 #include "bmm/engine/reduction.hpp"
 #include "bmm/io/bingham_json.hpp"
@@ -92,14 +93,14 @@ void run_egi(const EgiArgs& args) {
                                            ", " + std::to_string(mixture.size()) + " component" +
                                            (mixture.size() == 1 ? "" : "s")
                                      : args.title;
-  const Image image = draw_heat_map(h, picture);
-  write_file_atomically(args.out, encode_png(image));
+  const Canvas image = draw_heat_map(h, picture);
+  write_png(args.out, image);
 
   const std::size_t peak = h.peak_bin();
   const Eigen::Vector3d centre = h.grid.bin_center(peak / h.grid.longitude_bins, peak % h.grid.longitude_bins);
   summary["output"] = args.out;
-  summary["width"] = image.width;
-  summary["height"] = image.height;
+  summary["width"] = image.width();
+  summary["height"] = image.height();
   summary["samples"] = h.samples;
   summary["components"] = mixture.size();
   summary["input_components"] = input_components;

@@ -113,8 +113,9 @@ constexpr double kPerProductComponent = 3000;            // M+R: product, multip
 constexpr double kPerProductPair = 18;                   // M+R: Runnalls' n x n tables (17.25 bytes a pair)
 constexpr double kPerGridRotation = 56;                  // histogram: grid, log posterior, scratch
 constexpr double kPerSample = 40;                        // sample, egi: one quaternion of doubles
-constexpr double kPerBin = 20;                           // egi: counts and densities
-constexpr double kPerPixel = 4;                          // egi, plot-errors: RGB image and its PNG
+constexpr double kPerBin = 24;                           // egi: counts, densities and the drawn cells' image
+constexpr double kPerPixel = 5;                          // egi, plot-errors: the cairo RGB image and its PNG
+constexpr double kDrawing = 6e6;                         // egi, plot-errors: cairo, fontconfig and the font
 constexpr double kPerRotationView = 2000;                // synth valve|control|filter: measurement, truth JSON, CSV
 constexpr double kPerClassificationView = 2200;          // synth bunny|mug: 28 probabilities, truth JSON, CSV
 constexpr double kPerSweepRun = 1000;                    // sweep: parametrization, metrics, table rows
@@ -157,6 +158,7 @@ MemoryEstimate sample_memory(std::uint64_t n) {
 
 MemoryEstimate egi_memory(const EgiSize& s) {
   MemoryEstimate e = with_threads(0);
+  e.base += kDrawing;
   e.terms.push_back({"-n " + std::to_string(s.samples), kPerSample * d(s.samples)});
   e.terms.push_back({"--bins (" + std::to_string(s.bins) + " bins)", kPerBin * d(s.bins)});
   e.terms.push_back({"--width x --height " + std::to_string(s.width) + " x " + std::to_string(s.height),
@@ -196,6 +198,7 @@ MemoryEstimate sweep_memory(const SweepSize& s) {
 
 MemoryEstimate plot_memory(const PlotSize& s) {
   MemoryEstimate e = with_threads(1);
+  e.base += kDrawing;
   e.terms.push_back({"--width x --height " + std::to_string(s.width) + " x " + std::to_string(s.height),
                      kPerPixel * d(s.width) * d(s.height)});
   return e;

@@ -1,10 +1,10 @@
-// bmm plot-errors: MAP-error curves over the views (paper Figs. 3-4) as a PNG line plot, from the CSV
-// `bmm fuse --truth` writes (view,w,x,y,z,error_deg) or from a `bmm synth` truth.json (the raw
-// measurement errors, "measurements": [{"view", "error_deg"}, ...]).
+// bmm plot-errors: MAP-error curves over the views (paper Figs. 3-4) as a PNG line plot drawn with
+// cairo (figures.hpp), from the CSV `bmm fuse --truth` writes (view,w,x,y,z,error_deg) or from a
+// `bmm synth` truth.json (the raw measurement errors, "measurements": [{"view", "error_deg"}, ...]).
 #include "common.hpp"
+#include "figures.hpp"
 #include "limits.hpp"
 #include "png.hpp"
-#include "raster.hpp"
 
 #include "bmm/io/text.hpp"
 
@@ -143,12 +143,12 @@ void run_plot(const PlotArgs& args) {
     s.label = label;
     series.push_back(std::move(s));
   }
-  const Image image = draw_line_plot(series, options);
-  write_file_atomically(args.out, encode_png(image));
+  const Canvas image = draw_line_plot(series, options);
+  write_png(args.out, image);
   nlohmann::ordered_json summary;
   summary["output"] = args.out;
-  summary["width"] = image.width;
-  summary["height"] = image.height;
+  summary["width"] = image.width();
+  summary["height"] = image.height();
   auto curves = nlohmann::ordered_json::array();
   for (const auto& s : series) {
     double sum = 0, peak = 0;
