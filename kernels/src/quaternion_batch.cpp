@@ -146,7 +146,8 @@ void compose_normalized(QuaternionInput<T> a, const QuaternionT<T>& t, Quaternio
   });
 }
 
-// Plain loops: the compiler vectorizes them for the kernels' target (strided loads, no branch).
+// Plain loops, written so that the compiler vectorizes them for the kernels' target: the strided
+// copy, then the norm test over the component arrays (a count, no branch).
 template <class T>
 bool from_rows(const T* rows, MutableQuaternionSpan<T> out) {
   const std::size_t n = simd::checked_size<T>("from_rows", "out", out);
@@ -154,17 +155,18 @@ bool from_rows(const T* rows, MutableQuaternionSpan<T> out) {
   T* __restrict x = out.x.data();
   T* __restrict y = out.y.data();
   T* __restrict z = out.z.data();
-  bool inside = true;
   for (std::size_t i = 0; i < n; ++i) {
-    const T* r = rows + 4 * i;
-    const double n2 = double(r[0]) * r[0] + double(r[1]) * r[1] + double(r[2]) * r[2] + double(r[3]) * r[3];
-    inside &= (n2 >= kUnitBandLow) & (n2 <= kUnitBandHigh);
-    w[i] = r[0];
-    x[i] = r[1];
-    y[i] = r[2];
-    z[i] = r[3];
+    w[i] = rows[4 * i];
+    x[i] = rows[4 * i + 1];
+    y[i] = rows[4 * i + 2];
+    z[i] = rows[4 * i + 3];
   }
-  return inside;
+  std::size_t inside = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double n2 = double(w[i]) * w[i] + double(x[i]) * x[i] + double(y[i]) * y[i] + double(z[i]) * z[i];
+    inside += static_cast<std::size_t>((n2 >= kUnitBandLow) & (n2 <= kUnitBandHigh));
+  }
+  return inside == n;
 }
 
 template <class T>

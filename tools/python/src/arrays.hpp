@@ -99,13 +99,31 @@ inline constexpr std::size_t kParallelRows = 16384;
 
 /// Structure-of-arrays quaternions as a new (N, 4) float64 array (TBB-parallel for many rows, the
 /// GIL released).
-py::array_t<double> to_rows(QuaternionSpan<double> q);
+/// With `out` (not None): that writable C-contiguous (N, 4) float64 array, filled and returned (no
+/// allocation, for repeated calls); std::invalid_argument naming what differs.
+py::array_t<double> to_rows(QuaternionSpan<double> q, const py::object& out = py::none());
 
 /// Small fixed-size values.
 Eigen::Vector3d vector3(const py::object& a, const std::string& name);
 Eigen::Matrix4d matrix4(const py::object& a, const std::string& name);
 py::array_t<double> to_array(const Eigen::VectorXd& v);
 py::array_t<double> to_array(const Eigen::Matrix4d& m);
+
+/// `out` checked as a writable C-contiguous array of `rows` elements of type T (std::invalid_argument
+/// naming what differs).
+template <class T>
+py::array_t<T> output_array(const py::object& out, std::size_t rows) {
+  if (!py::isinstance<py::array>(out)) throw std::invalid_argument("out: expected a numpy array or None");
+  const py::array a = py::reinterpret_borrow<py::array>(out);
+  const char* type = sizeof(T) == 4 ? "float32" : "float64";
+  if (!a.dtype().is(py::dtype::of<T>()))
+    throw std::invalid_argument("out: dtype " + std::string(py::str(a.dtype())) + "; expected " + type + " (Q's float type)");
+  if (a.ndim() != 1 || static_cast<std::size_t>(a.shape(0)) != rows)
+    throw std::invalid_argument("out: shape " + shape_of(a) + "; expected (" + std::to_string(rows) + ",)");
+  if (!(a.flags() & py::array::c_style) || !a.writeable())
+    throw std::invalid_argument("out: expected a writable contiguous array");
+  return py::reinterpret_borrow<py::array_t<T>>(out);
+}
 
 /// Rows per block of log_density_rows: a multiple of every SIMD width, so that a block's results
 /// are the bits of one call over all rows (the kernels are element-wise); the block's
@@ -116,10 +134,12 @@ inline constexpr std::size_t kLogDensityBlock = 4096;
 /// the rows of Q: (N, 4) gives shape (N,) in Q's float type (float32 stays float32, the rest
 /// float64), (4,) a float. Blocks of rows are converted, checked and evaluated in one pass,
 /// TBB-parallel, the GIL released; a row that is not a unit quaternion is named as by quaternions().
+/// `out`: None (a new array) or a writable C-contiguous array of shape (N,) in Q's float type, filled
+/// and returned (no allocation: for repeated calls in a loop).
 template <class T, class Density>
-py::array_t<T> log_density_rows(const Density& d, const py::array& q, std::size_t rows) {
+py::array_t<T> log_density_rows(const Density& d, const py::array& q, std::size_t rows, const py::object& out_in) {
   const auto c = py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(q);
-  py::array_t<T> out(static_cast<py::ssize_t>(rows));
+  py::array_t<T> out = out_in.is_none() ? py::array_t<T>(static_cast<py::ssize_t>(rows)) : output_array<T>(out_in, rows);
   const T* data = c.data();
   T* o = out.mutable_data();
   std::atomic<bool> outside{false};
@@ -148,12 +168,13 @@ py::array_t<T> log_density_rows(const Density& d, const py::array& q, std::size_
 }
 
 template <class Density>
-py::object log_density_of(const Density& d, const py::object& q_in) {
+py::object log_density_of(const Density& d, const py::object& q_in, const py::object& out_in) {
   const py::array q = as_array(q_in, "Q");
   check_real(q, "Q");
   const Rows r = rows_of(q, 4, "Q");
-  py::array out = is_float32(q) ? py::array(log_density_rows<float>(d, q, r.count))
-                                : py::array(log_density_rows<double>(d, q, r.count));
+  if (r.single && !out_in.is_none()) throw std::invalid_argument("out: given for a single quaternion; expected Q of shape (N, 4)");
+  py::array out = is_float32(q) ? py::array(log_density_rows<float>(d, q, r.count, out_in))
+                                : py::array(log_density_rows<double>(d, q, r.count, out_in));
   if (r.single) return out[py::int_(0)];
   return out;
 }

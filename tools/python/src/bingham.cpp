@@ -20,7 +20,8 @@ SamplingMethod method_of(const std::string& method) {
   throw std::invalid_argument("method: '" + method + "' is not one of exact, mh");
 }
 
-py::array_t<double> sample_py(const Bingham& b, std::size_t n, std::uint64_t seed, const std::string& method) {
+py::array_t<double> sample_py(const Bingham& b, std::size_t n, std::uint64_t seed, const std::string& method,
+                              const py::object& out_rows) {
   SamplingOptions o;
   o.method = method_of(method);
   QuaternionArray<double>& out = thread_buffer<double, 1>();
@@ -29,7 +30,7 @@ py::array_t<double> sample_py(const Bingham& b, std::size_t n, std::uint64_t see
     py::gil_scoped_release release;
     sample(b, seed, out.mutable_view(), o);
   }
-  return to_rows(out.view());
+  return to_rows(out.view(), out_rows);
 }
 
 Bingham make_bingham(const py::object& kappa, const py::object& V) {
@@ -80,13 +81,13 @@ void bind_bingham(py::module_& m) {
       .def("scatter", [](const Bingham& b) { return to_array(b.scatter()); }, "E[x x^T], (4, 4)")
       .def("parameter_matrix", [](const Bingham& b) { return to_array(b.parameter_matrix()); },
            "A = V diag(k1, k2, k3, 0) V^T")
-      .def("log_density", &log_density_of<Bingham>, py::arg("Q"),
+      .def("log_density", &log_density_of<Bingham>, py::arg("Q"), py::arg("out") = py::none(),
            "log B(q) for unit quaternions Q of shape (N, 4) (shape (N,), in Q's float type: float32 or float64)\n"
-           "or (4,) (a float)")
+           "or (4,) (a float); out: an array of shape (N,) in that type to fill instead of a new one")
       .def("entropy", &Bingham::entropy, "differential entropy w.r.t. the surface measure of S^3, nats")
-      .def("sample", &sample_py, py::arg("n"), py::arg("seed") = 0, py::arg("method") = "exact",
+      .def("sample", &sample_py, py::arg("n"), py::arg("seed") = 0, py::arg("method") = "exact", py::arg("out") = py::none(),
            "n samples as an (n, 4) array: method exact (rejection, i.i.d.) or mh (Metropolis-Hastings);\n"
-           "the same for a seed on any thread count")
+           "the same for a seed on any thread count; out: an (n, 4) float64 array to fill instead of a new one")
       .def("__repr__", &repr);
   m.def("fit_bingham", &fit_py, py::arg("Q"), py::arg("weights") = py::none(),
         "The maximum-likelihood Bingham of unit quaternions Q (N, 4), optionally weighted (weights >= 0)");

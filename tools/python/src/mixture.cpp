@@ -24,9 +24,9 @@ BinghamMixture make_mixture(const py::object& weights, const std::vector<Bingham
   return BinghamMixture(std::vector<double>(w.data(), w.data() + components.size()), components);
 }
 
-py::object mixture_log_density(const BinghamMixture& m, const py::object& q) {
+py::object mixture_log_density(const BinghamMixture& m, const py::object& q, const py::object& out) {
   if (m.empty()) throw std::invalid_argument("log_density: the mixture is empty");
-  return log_density_of(m, q);
+  return log_density_of(m, q, out);
 }
 
 }  // namespace
@@ -62,11 +62,12 @@ void bind_mixture(py::module_& m) {
       .def_property_readonly("components",
                              [](const BinghamMixture& x) { return std::vector<Bingham>(x.components().begin(), x.components().end()); })
       .def("__len__", &BinghamMixture::size)
-      .def("log_density", &mixture_log_density, py::arg("Q"),
-           "log BMM(q) for unit quaternions Q (N, 4) (shape (N,), Q's float type) or (4,) (a float)")
+      .def("log_density", &mixture_log_density, py::arg("Q"), py::arg("out") = py::none(),
+           "log BMM(q) for unit quaternions Q (N, 4) (shape (N,), Q's float type) or (4,) (a float); out: an\n"
+           "array of shape (N,) in that type to fill instead of a new one")
       .def(
           "sample",
-          [](const BinghamMixture& x, std::size_t n, std::uint64_t seed) {
+          [](const BinghamMixture& x, std::size_t n, std::uint64_t seed, const py::object& out_rows) {
             if (x.empty()) throw std::invalid_argument("sample: the mixture is empty");
             QuaternionArray<double>& out = thread_buffer<double, 1>();
             out.resize(n);
@@ -75,9 +76,11 @@ void bind_mixture(py::module_& m) {
               py::gil_scoped_release release;
               sample(x, seed, out.mutable_view(), counts);
             }
-            return to_rows(out.view());
+            return to_rows(out.view(), out_rows);
           },
-          py::arg("n"), py::arg("seed") = 0, "n samples as an (n, 4) array (the same for a seed on any thread count)")
+          py::arg("n"), py::arg("seed") = 0, py::arg("out") = py::none(),
+          "n samples as an (n, 4) array (the same for a seed on any thread count); out: an (n, 4) float64\n"
+          "array to fill instead of a new one")
       .def("map_estimate", &map_estimate, py::arg("samples") = 50000, py::arg("seed") = 0,
            "The MAP: `samples` draws, the most probable refined (the paper's 50,000)")
       .def("__repr__", [](const BinghamMixture& x) -> std::string {

@@ -226,3 +226,29 @@ def test_log_density_blocks_name_the_first_bad_row_and_take_rows_at_the_toleranc
     np.testing.assert_array_equal(got[keep], expected[keep])  # element-wise: blocks change no bits
     # The same rows one at a time (the single-row path) give the same bits as the blocked call.
     np.testing.assert_array_equal([b.log_density(q) for q in R[:5]], got[:5])
+
+
+def test_out_arrays_are_filled_in_place_and_checked():
+    b = bmm.Bingham([-40, -12, -3], np.eye(4))
+    m = bmm.BinghamMixture([0.3, 0.7], [b, bmm.Bingham([-5, -5, -5], np.eye(4))])
+    Q = b.sample(5000, seed=2)
+    out = np.empty(5000)
+    assert b.log_density(Q, out=out) is out and np.array_equal(out, b.log_density(Q))
+    assert m.log_density(Q, out=out) is out and np.array_equal(out, m.log_density(Q))
+    out32 = np.empty(5000, dtype=np.float32)
+    Q32 = Q.astype(np.float32)
+    assert b.log_density(Q32, out=out32) is out32 and np.array_equal(out32, b.log_density(Q32))
+    rows = np.empty((5000, 4))
+    assert b.sample(5000, seed=9, out=rows) is rows and np.array_equal(rows, b.sample(5000, seed=9))
+    assert m.sample(5000, seed=9, out=rows) is rows and np.array_equal(rows, m.sample(5000, seed=9))
+    for call, words in [
+        (lambda: b.log_density(Q, out=np.empty(4999)), r"out: shape \(4999,\); expected \(5000,\)"),
+        (lambda: b.log_density(Q, out=out32), "out: dtype float32; expected float64"),
+        (lambda: b.log_density(Q, out=np.empty((5000, 2))[:, 0]), "writable contiguous"),
+        (lambda: b.log_density(Q, out=[0.0] * 5000), "expected a numpy array"),
+        (lambda: b.log_density(Q[0], out=out), "single quaternion"),
+        (lambda: b.sample(10, out=np.empty((10, 3))), r"out: shape \(10, 3\); expected \(10, 4\)"),
+        (lambda: m.sample(10, out=np.empty((10, 4), dtype=np.float32)), "expected float64"),
+    ]:
+        with pytest.raises(ValueError, match=words):
+            call()

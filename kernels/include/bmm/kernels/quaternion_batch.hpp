@@ -115,7 +115,7 @@ void angular_distance_deg(const QuaternionT<T>& ref, QuaternionInput<T> b,
 
 // ---------------------------------------------------------------------------------------------
 // Row-major records (w, x, y, z, w, x, ...: a numpy (N, 4) array, a file's rows) to and from the
-// structure of arrays, in one pass compiled for the kernels' target.
+// structure of arrays, vectorized for the kernels' target.
 // ---------------------------------------------------------------------------------------------
 
 /// The band of |q|^2 that from_rows accepts: strictly inside [(1 - tol)^2, (1 + tol)^2],
