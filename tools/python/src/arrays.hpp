@@ -127,8 +127,8 @@ py::array_t<T> output_array(const py::object& out, std::size_t rows) {
 
 /// Rows per block of log_density_rows: a multiple of every SIMD width, so that a block's results
 /// are the bits of one call over all rows (the kernels are element-wise); the block's
-/// structure-of-arrays copy stays in the core's cache.
-inline constexpr std::size_t kLogDensityBlock = 4096;
+/// structure-of-arrays copy (32 KB in float64) stays in the core's L1 cache.
+inline constexpr std::size_t kLogDensityBlock = 1024;
 
 /// log density of a Bingham or a mixture (anything with log_density(QuaternionSpan<T>, span<T>)) at
 /// the rows of Q: (N, 4) gives shape (N,) in Q's float type (float32 stays float32, the rest
