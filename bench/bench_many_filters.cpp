@@ -83,9 +83,11 @@ void BM_many_filters(benchmark::State& state, Kind kind, Way way) {
 const bool registered = [] {
   const std::pair<Kind, const char*> kinds[] = {{Kind::smc10k, "smc10k"}, {Kind::smc100k, "smc100k"}, {Kind::mr10, "mr_nmax10"}};
   const std::pair<Way, const char*> ways[] = {{Way::stages, "stages"}, {Way::filters, "filters"}, {Way::both, "both"}};
-  for (const auto& [kind, kind_name] : kinds)
-    for (const auto& [way, way_name] : ways)
-      benchmark::RegisterBenchmark((std::string("BM_many_filters/") + kind_name + "/" + way_name).c_str(),
+  for (const auto& k : kinds)
+    for (const auto& w : ways) {
+      const Kind kind = k.first;  // copies: clang 14 cannot capture structured bindings
+      const Way way = w.first;
+      benchmark::RegisterBenchmark((std::string("BM_many_filters/") + k.second + "/" + w.second).c_str(),
                                    [kind, way](benchmark::State& s) { BM_many_filters(s, kind, way); })
           ->ArgNames({"K"})
           ->Arg(1)
@@ -94,6 +96,7 @@ const bool registered = [] {
           ->Arg(64)
           ->Unit(benchmark::kMillisecond)
           ->UseRealTime();
+    }
   return true;
 }();
 
