@@ -8,13 +8,13 @@
 #include <utility>
 
 namespace bmm::cli::fuse {
-namespace {
-
 std::string format17(double v) {
   char buffer[40];
   std::snprintf(buffer, sizeof buffer, "%.17g", v);
   return buffer;
 }
+
+namespace {
 
 // A stage time, or null for the stages the filter does not have (one key set for both filters).
 nlohmann::ordered_json stage(bool has, double seconds) { return has ? nlohmann::ordered_json(seconds) : nullptr; }

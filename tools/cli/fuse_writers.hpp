@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <string>
 
 namespace bmm::cli::fuse {
 
@@ -29,6 +30,9 @@ nlohmann::ordered_json summary_json(const StepSummary& s, FilterKind filter, dou
 // The summary of a baseline step: the same keys as the filters', those it has no counterpart for
 // null (no mixture, no thread arena: threads_requested null, threads_used 1).
 nlohmann::ordered_json baseline_summary_json(std::size_t step, double seconds, std::optional<double> map_seconds);
+
+/// `v` with 17 significant digits: parses back to the same double (the CSV lines; bmm.fuse's arrays).
+std::string format17(double v);
 
 /// The CSV header (nothing for JSON lines).
 void write_header(bool json, bool truth);

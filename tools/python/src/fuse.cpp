@@ -9,7 +9,6 @@
 #include <pybind11/stl.h>
 
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <new>
 #include <optional>
@@ -21,6 +20,7 @@
 namespace bmm::python {
 namespace {
 
+using cli::fuse::format17;
 using cli::fuse::FuseArgs;
 
 /// The options of bmm.fuse, named as bmm fuse's flags with '-' -> '_'.
@@ -68,12 +68,6 @@ FuseArgs fuse_args(const std::string& sequence, const std::vector<std::pair<std:
     args.*(flag->field) = value;
   }
   return args;
-}
-
-std::string format17(double v) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.17g", v);
-  return buffer;
 }
 
 /// A (V, C) array as the CSV the command reads: `header`, then one row per view, the view column an
