@@ -163,6 +163,51 @@ void BM_LogDensitySimd(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * kN);
 }
 
+/// Row-major (N, 4) records as a numpy array holds them.
+template <class T>
+std::vector<T> random_rows(std::size_t n, std::uint64_t seed) {
+  const auto q = random_quaternions<T>(n, seed);
+  std::vector<T> rows(4 * n);
+  bmm::to_rows(q.view(), rows.data());
+  return rows;
+}
+
+/// The same densities read from row-major records (the Python package's input), checked on the way.
+template <class T>
+void BM_LogDensityRows(benchmark::State& state) {
+  const auto rows = random_rows<T>(kN, 4);
+  const auto k = bmm::QuadraticFormCoefficients<T>::from_parameter_matrix(parameter_matrix(), kLogF);
+  std::vector<T> out(kN);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(bmm::bingham_log_density_rows(k, rows.data(), std::span<T>(out)));
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * kN);
+}
+
+/// Row-major records to structure-of-arrays, checked (from_rows), and back (to_rows).
+template <class T>
+void BM_FromRows(benchmark::State& state) {
+  const auto rows = random_rows<T>(kN, 5);
+  bmm::QuaternionArray<T> q(kN);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(bmm::from_rows(rows.data(), q.mutable_view()));
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * kN);
+}
+
+template <class T>
+void BM_ToRows(benchmark::State& state) {
+  const auto q = random_quaternions<T>(kN, 6);
+  std::vector<T> rows(4 * kN);
+  for (auto _ : state) {
+    bmm::to_rows(q.view(), rows.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * kN);
+}
+
 template <class T>
 void BM_LogDensityScalar(benchmark::State& state) {
   const auto q = random_quaternions<T>(kN, 4);
@@ -190,6 +235,12 @@ void BM_LogDensityReferenceDouble(benchmark::State& state) {
 
 BENCHMARK(BM_LogDensitySimd<float>);
 BENCHMARK(BM_LogDensitySimd<double>);
+BENCHMARK(BM_LogDensityRows<float>);
+BENCHMARK(BM_LogDensityRows<double>);
+BENCHMARK(BM_FromRows<float>);
+BENCHMARK(BM_FromRows<double>);
+BENCHMARK(BM_ToRows<float>);
+BENCHMARK(BM_ToRows<double>);
 BENCHMARK(BM_LogDensityReferenceDouble);
 BENCHMARK(BM_LogDensityScalar<float>);
 BENCHMARK(BM_LogDensityScalar<double>);

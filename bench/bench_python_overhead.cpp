@@ -8,10 +8,13 @@
 #include "bmm/models/sampling.hpp"
 
 #include <benchmark/benchmark.h>
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
 
 #include "view_scenes.hpp"
 
 #include <cmath>
+#include <span>
 #include <vector>
 
 namespace {
@@ -33,6 +36,24 @@ void BM_python_baseline_log_density(benchmark::State& state) {
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * kRows));
 }
 BENCHMARK(BM_python_baseline_log_density)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+// The same on both cores, split as the Python call splits its rows (TBB tasks of at least 4096).
+void BM_python_baseline_log_density_parallel(benchmark::State& state) {
+  const bmm::Bingham b = bench_bingham();
+  bmm::QuaternionArray<double> q(kRows);
+  bmm::sample(b, 1, q.mutable_view());
+  std::vector<double> out(kRows);
+  for (auto _ : state) {
+    oneapi::tbb::parallel_for(oneapi::tbb::blocked_range<std::size_t>(0, kRows, 4096),
+                              [&](const oneapi::tbb::blocked_range<std::size_t>& r) {
+                                b.log_density(q.view().subspan(r.begin(), r.size()),
+                                              std::span<double>(out).subspan(r.begin(), r.size()));
+                              });
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * kRows));
+}
+BENCHMARK(BM_python_baseline_log_density_parallel)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 void BM_python_baseline_sample(benchmark::State& state) {
   const bmm::Bingham b = bench_bingham();

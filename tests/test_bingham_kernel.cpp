@@ -3,6 +3,7 @@
 // evaluated here in long double: q^T A q from the matrix and sum_i k_i (v_i . q)^2 from the
 // concentrations and basis, which never forms A at all.
 #include "bmm/kernels/bingham_kernel.hpp"
+#include "bmm/kernels/quaternion_batch.hpp"
 
 #include "test_support.hpp"
 
@@ -191,5 +192,52 @@ TEST_CASE("bingham_log_density: mismatched sizes are rejected with the sizes nam
   std::vector<double> ref(8);
   CHECK_THROWS_AS(bmm::bingham_log_density_reference(Eigen::Matrix4d::Identity(), 0, q.view(),
                                                      std::span<double>(ref)),
+                  std::invalid_argument);
+}
+
+TEST_CASE_TEMPLATE("bingham_log_density_rows: the SoA kernel's bits from row-major records, and the unit band's verdict",
+                   T, float, double) {
+  std::mt19937_64 rng(77);
+  for (int trial = 0; trial < 8; ++trial) {
+    const Case c = random_case(rng, trial % 4 != 3);
+    const auto coefficients = bmm::QuadraticFormCoefficients<T>::from_parameter_matrix(c.A, c.log_F);
+    for (std::size_t n : kSizes) {
+      CAPTURE(trial);
+      CAPTURE(n);
+      // Rows from an offset into a bigger array: any alignment.
+      const std::size_t off = trial % 3;
+      const auto q = random_quaternions<T>(n, rng, c);
+      std::vector<T> storage(4 * n + off);
+      T* rows = storage.data() + off;
+      for (std::size_t i = 0; i < n; ++i) {
+        const auto e = q.view()[i];
+        rows[4 * i] = e.w, rows[4 * i + 1] = e.x, rows[4 * i + 2] = e.y, rows[4 * i + 3] = e.z;
+      }
+      std::vector<T> expected(n), got(n);
+      bmm::bingham_log_density(coefficients, q.view(), std::span<T>(expected));
+      REQUIRE(bmm::bingham_log_density_rows(coefficients, rows, std::span<T>(got)));
+      for (std::size_t i = 0; i < n; ++i) REQUIRE(got[i] == expected[i]);
+      // One bad row at each position (every lane of a register and the tail): refused, and the
+      // other rows' values still written.
+      for (std::size_t bad = 0; bad < n; bad += (n > 40 ? 97 : 1)) {
+        for (const T v : {std::numeric_limits<T>::quiet_NaN(), std::numeric_limits<T>::infinity(), T(0), T(2)}) {
+          std::vector<T> r(rows, rows + 4 * n);
+          if (v == T(0)) std::fill_n(r.begin() + 4 * bad, 4, T(0));
+          else r[4 * bad + bad % 4] = v;
+          std::fill(got.begin(), got.end(), T(-1));
+          REQUIRE_FALSE(bmm::bingham_log_density_rows(coefficients, r.data(), std::span<T>(got)));
+          for (std::size_t i = 0; i < n; ++i)
+            if (i != bad) REQUIRE(got[i] == expected[i]);
+        }
+        std::vector<T> r(rows, rows + 4 * n);  // |q| = 1 + 3e-6: just outside the tolerance
+        for (std::size_t k = 0; k < 4; ++k) r[4 * bad + k] *= T(1 + 3 * bmm::kUnitNormTolerance);
+        REQUIRE_FALSE(bmm::bingham_log_density_rows(coefficients, r.data(), std::span<T>(got)));
+      }
+    }
+  }
+  // Output overlapping the rows is refused.
+  const auto k = bmm::QuadraticFormCoefficients<T>::from_parameter_matrix(Eigen::Matrix4d::Identity(), 0);
+  std::vector<T> buffer(40, T(0.5));
+  CHECK_THROWS_AS(bmm::bingham_log_density_rows(k, buffer.data(), std::span<T>(buffer.data() + 4, 8)),
                   std::invalid_argument);
 }

@@ -5,6 +5,7 @@
 #include "bmm/kernels/quaternion_batch.hpp"
 
 #include "simd_block.hpp"
+#include "simd_rows.hpp"
 
 #include <cmath>
 #include <numbers>
@@ -151,38 +152,26 @@ void compose_normalized(QuaternionInput<T> a, const QuaternionT<T>& t, Quaternio
 template <class T>
 bool from_rows(const T* rows, MutableQuaternionSpan<T> out) {
   const std::size_t n = simd::checked_size<T>("from_rows", "out", out);
-  T* __restrict w = out.w.data();
-  T* __restrict x = out.x.data();
-  T* __restrict y = out.y.data();
-  T* __restrict z = out.z.data();
-  for (std::size_t i = 0; i < n; ++i) {
-    w[i] = rows[4 * i];
-    x[i] = rows[4 * i + 1];
-    y[i] = rows[4 * i + 2];
-    z[i] = rows[4 * i + 3];
-  }
-  std::size_t inside = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double n2 = double(w[i]) * w[i] + double(x[i]) * x[i] + double(y[i]) * y[i] + double(z[i]) * z[i];
-    inside += static_cast<std::size_t>((n2 >= kUnitBandLow) & (n2 <= kUnitBandHigh));
-  }
-  return inside == n;
+  auto inside = Batch<T>(T(0)) == Batch<T>(T(0));
+  simd::for_each_row_block<T, 4>(n, rows, pointers(out), [&](const Q4<T>& q, Q4<T>& o) {
+    inside = inside && simd::unit_band<T>(q);
+    o = q;
+  });
+  return xsimd::all(inside);
 }
 
 template <class T>
 void to_rows(QuaternionInput<T> q, T* rows) {
   const std::size_t n = simd::checked_size<T>("to_rows", "q", q);
-  const T* __restrict w = q.w.data();
-  const T* __restrict x = q.x.data();
-  const T* __restrict y = q.y.data();
-  const T* __restrict z = q.z.data();
-  for (std::size_t i = 0; i < n; ++i) {
-    T* r = rows + 4 * i;
-    r[0] = w[i];
-    r[1] = x[i];
-    r[2] = y[i];
-    r[3] = z[i];
-  }
+  constexpr std::size_t W = Batch<T>::size;
+  const std::array<const T*, 4> in = pointers(q);
+  std::size_t i = 0;
+  for (; i + W <= n; i += W)
+    simd::store_rows<T>({Batch<T>::load_unaligned(in[0] + i), Batch<T>::load_unaligned(in[1] + i),
+                         Batch<T>::load_unaligned(in[2] + i), Batch<T>::load_unaligned(in[3] + i)},
+                        rows + 4 * i);
+  for (; i < n; ++i)
+    for (std::size_t k = 0; k < 4; ++k) rows[4 * i + k] = in[k][i];
 }
 
 template <class T>

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The Python package's overhead: the same three calls timed through `bmm` and in C++ (the Google
+"""The Python package's overhead: the same calls timed through `bmm` and in C++ (the Google
 Benchmark program bench_python_overhead), in one run, as the ratio Python / C++.
 
     PYTHONPATH=build/release/python python3 tools/python/bench/overhead.py build/release/bench/bench_python_overhead
@@ -60,6 +60,7 @@ def python_cases():
 
     return {
         "BM_python_baseline_log_density": ("Bingham.log_density, 100k rows (float64)", lambda: b.log_density(q)),
+        "BM_python_baseline_log_density_parallel": ("  the same against C++ on both cores", lambda: b.log_density(q)),
         "BM_python_baseline_sample": ("Bingham.sample, 100k (exact)", lambda: b.sample(ROWS, seed=next(seed))),
         "BM_python_baseline_smc_step": ("SmcFilter.step, 100k particles, 28-view model", smc_step),
     }

@@ -48,21 +48,21 @@ Rows rows_of(const py::array& a, py::ssize_t k, const std::string& name) {
                               std::to_string(k) + ")");
 }
 
+py::array_t<double> rows_output(std::size_t rows, const py::object& out_in) {
+  if (out_in.is_none()) return py::array_t<double>({static_cast<py::ssize_t>(rows), py::ssize_t{4}});
+  if (!py::isinstance<py::array>(out_in)) throw std::invalid_argument("out: expected a numpy array or None");
+  const py::array a = py::reinterpret_borrow<py::array>(out_in);
+  if (!a.dtype().is(py::dtype::of<double>()))
+    throw std::invalid_argument("out: dtype " + std::string(py::str(a.dtype())) + "; expected float64");
+  if (a.ndim() != 2 || static_cast<std::size_t>(a.shape(0)) != rows || a.shape(1) != 4)
+    throw std::invalid_argument("out: shape " + shape_of(a) + "; expected (" + std::to_string(rows) + ", 4)");
+  if (!(a.flags() & py::array::c_style) || !a.writeable())
+    throw std::invalid_argument("out: expected a writable contiguous array");
+  return py::reinterpret_borrow<py::array_t<double>>(out_in);
+}
+
 py::array_t<double> to_rows(QuaternionSpan<double> q, const py::object& out_in) {
-  py::array_t<double> out;
-  if (out_in.is_none()) {
-    out = py::array_t<double>({static_cast<py::ssize_t>(q.size()), py::ssize_t{4}});
-  } else {
-    if (!py::isinstance<py::array>(out_in)) throw std::invalid_argument("out: expected a numpy array or None");
-    const py::array a = py::reinterpret_borrow<py::array>(out_in);
-    if (!a.dtype().is(py::dtype::of<double>()))
-      throw std::invalid_argument("out: dtype " + std::string(py::str(a.dtype())) + "; expected float64");
-    if (a.ndim() != 2 || static_cast<std::size_t>(a.shape(0)) != q.size() || a.shape(1) != 4)
-      throw std::invalid_argument("out: shape " + shape_of(a) + "; expected (" + std::to_string(q.size()) + ", 4)");
-    if (!(a.flags() & py::array::c_style) || !a.writeable())
-      throw std::invalid_argument("out: expected a writable contiguous array");
-    out = py::reinterpret_borrow<py::array_t<double>>(out_in);
-  }
+  py::array_t<double> out = rows_output(q.size(), out_in);
   double* d = out.mutable_data();
   if (q.size() < kParallelRows) {
     bmm::to_rows(q, d);

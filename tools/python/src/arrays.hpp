@@ -2,10 +2,13 @@
 // Private: numpy arrays in and out of the engine's types. Every check raises ValueError (pybind11
 // translates std::invalid_argument) naming the argument, its shape or the first bad row; the data are
 // copied once in C++ (row-major (N, 4) to structure-of-arrays), never touched per element in Python.
+#include "bmm/kernels/bingham_kernel.hpp"
 #include "bmm/kernels/quaternion.hpp"
 #include "bmm/kernels/quaternion_batch.hpp"
 #include "bmm/kernels/soa.hpp"
+#include "bmm/models/bingham.hpp"
 
+#include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -19,6 +22,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace bmm::python {
@@ -97,6 +101,10 @@ QuaternionArray<T>& thread_buffer() {
 /// Rows per parallel block of the conversions of many rows.
 inline constexpr std::size_t kParallelRows = 16384;
 
+/// A new (rows, 4) float64 array for `out_in` None, else `out_in` checked as a writable C-contiguous
+/// (rows, 4) float64 array (std::invalid_argument naming what differs).
+py::array_t<double> rows_output(std::size_t rows, const py::object& out_in);
+
 /// Structure-of-arrays quaternions as a new (N, 4) float64 array (TBB-parallel for many rows, the
 /// GIL released).
 /// With `out` (not None): that writable C-contiguous (N, 4) float64 array, filled and returned (no
@@ -130,10 +138,14 @@ py::array_t<T> output_array(const py::object& out, std::size_t rows) {
 /// structure-of-arrays copy (32 KB in float64) stays in the core's L1 cache.
 inline constexpr std::size_t kLogDensityBlock = 1024;
 
+/// Fewest rows per TBB task of a Bingham's log-densities (read straight from the rows).
+inline constexpr std::size_t kRowsGrain = 4096;
+
 /// log density of a Bingham or a mixture (anything with log_density(QuaternionSpan<T>, span<T>)) at
 /// the rows of Q: (N, 4) gives shape (N,) in Q's float type (float32 stays float32, the rest
-/// float64), (4,) a float. Blocks of rows are converted, checked and evaluated in one pass,
-/// TBB-parallel, the GIL released; a row that is not a unit quaternion is named as by quaternions().
+/// float64), (4,) a float. Blocks of rows are checked and evaluated in one pass, TBB-parallel, the
+/// GIL released: a Bingham's straight from the rows (bingham_log_density_rows), a mixture's through
+/// a structure-of-arrays copy of the block; a row that is not a unit quaternion is named as by quaternions().
 /// `out`: None (a new array) or a writable C-contiguous array of shape (N,) in Q's float type, filled
 /// and returned (no allocation: for repeated calls in a loop).
 template <class T, class Density>
@@ -143,7 +155,20 @@ py::array_t<T> log_density_rows(const Density& d, const py::array& q, std::size_
   const T* data = c.data();
   T* o = out.mutable_data();
   std::atomic<bool> outside{false};
-  {
+  QuadraticFormCoefficients<T> coefficients;
+  if constexpr (std::is_same_v<Density, Bingham>)
+    coefficients = QuadraticFormCoefficients<T>::from_parameter_matrix(d.parameter_matrix(), d.log_normalizer());
+  if constexpr (std::is_same_v<Density, Bingham>) {  // the rows read in registers, no copy
+    py::gil_scoped_release release;
+    // Element-wise with the same instructions in every lane and tail: any split gives the same bits.
+    oneapi::tbb::parallel_for(oneapi::tbb::blocked_range<std::size_t>(0, rows, kRowsGrain),
+                              [&](const oneapi::tbb::blocked_range<std::size_t>& r) {
+                                const std::size_t start = r.begin();
+                                if (!bmm::bingham_log_density_rows(coefficients, data + 4 * start,
+                                                                   std::span<T>(o + start, r.size())))
+                                  outside.store(true, std::memory_order_relaxed);
+                              });
+  } else {
     py::gil_scoped_release release;
     const std::size_t blocks = (rows + kLogDensityBlock - 1) / kLogDensityBlock;
     oneapi::tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {

@@ -6,8 +6,10 @@
 #include "bmm/models/fit.hpp"
 #include "bmm/models/sampling.hpp"
 
+#include <oneapi/tbb/parallel_for.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -24,13 +26,26 @@ py::array_t<double> sample_py(const Bingham& b, std::size_t n, std::uint64_t see
                               const py::object& out_rows) {
   SamplingOptions o;
   o.method = method_of(method);
-  QuaternionArray<double>& out = thread_buffer<double, 1>();
-  out.resize(n);
+  py::array_t<double> out = rows_output(n, out_rows);
+  double* rows = out.mutable_data();
   {
     py::gil_scoped_release release;
-    sample(b, seed, out.mutable_view(), o);
+    // Block by block, each written as rows while it is in cache: block k of one call over all n
+    // samples is the call over that block alone with first_stream = k (sampling.hpp), so the
+    // result has the bits of sample(b, seed, all n) on any thread count.
+    const std::size_t blocks = n == 0 ? 0 : (n - 1) / o.block_size + 1;
+    oneapi::tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t k) {
+      const std::size_t begin = k * o.block_size, count = std::min(o.block_size, n - begin);
+      QuaternionArray<double>& x = thread_buffer<double, 1>();
+      if (x.size() < count) x.resize(count);
+      const MutableQuaternionSpan<double> block = x.mutable_view().subspan(0, count);
+      SamplingOptions ok = o;
+      ok.first_stream = o.first_stream + k;
+      sample(b, seed, block, ok);
+      bmm::to_rows(QuaternionSpan<double>(block), rows + 4 * begin);
+    });
   }
-  return to_rows(out.view(), out_rows);
+  return out;
 }
 
 Bingham make_bingham(const py::object& kappa, const py::object& V) {

@@ -5,6 +5,11 @@ Monte-Carlo estimates with their standard errors (critical value: 5 standard err
 below 1e-6 per check). Seeded throughout.
 """
 
+import io
+import json
+import os
+import subprocess
+
 import numpy as np
 import pytest
 
@@ -252,3 +257,24 @@ def test_out_arrays_are_filled_in_place_and_checked():
     ]:
         with pytest.raises(ValueError, match=words):
             call()
+
+
+@pytest.mark.parametrize("method", ["exact", "mh"])
+def test_samples_equal_the_command_lines(method, tmp_path):
+    """Bingham.sample writes each 4096-sample block as rows while it is in cache; its draws are the
+    library's: `bmm sample` (the C++ call over all n, its CSV in round-trip digits) gives the same
+    bits, over whole blocks and a tail."""
+    cli = os.environ.get("BMM_CLI")
+    if not cli:
+        pytest.skip("the bmm command is not known (BMM_CLI, set by CTest)")
+    rng = np.random.default_rng(5)
+    b = bmm.Bingham([-25, -8, -1], random_basis(rng))
+    path = tmp_path / "b.json"
+    path.write_text(json.dumps({"kappa": b.kappa.tolist(), "V": b.V.T.tolist()}))
+    n = 3 * 4096 + 77
+    run = subprocess.run([cli, "sample", str(path), "-n", str(n), "--seed", "21", "--method", method],
+                         capture_output=True, text=True, check=True)
+    expected = np.loadtxt(io.StringIO(run.stdout), delimiter=",", skiprows=1)
+    X = b.sample(n, seed=21, method=method)
+    assert expected.shape == X.shape
+    assert np.array_equal(X, expected)

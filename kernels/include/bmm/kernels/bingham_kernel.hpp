@@ -83,6 +83,16 @@ void bingham_log_density(const QuadraticFormCoefficients<T>& coefficients,
                          std::type_identity_t<QuaternionSpan<T>> q,
                          std::type_identity_t<std::span<T>> out);
 
+/// The same for row-major records (a numpy (N, 4) array): out[i] = log B(q_i) for the n = out.size()
+/// quaternions q_i = (rows[4i], rows[4i + 1], rows[4i + 2], rows[4i + 3]), deinterleaved in registers
+/// (no structure-of-arrays copy); the bits of bingham_log_density on the same quaternions. Also checks
+/// them on the way: returns whether every |q_i|^2 lies in the unit band (from_rows' rule in
+/// quaternion_batch.hpp), false for a row outside it, NaN and infinity included; out is complete
+/// either way. `rows` (4n values) must not overlap `out` (std::invalid_argument).
+template <class T>
+bool bingham_log_density_rows(const QuadraticFormCoefficients<T>& coefficients, const T* rows,
+                              std::type_identity_t<std::span<T>> out);
+
 /// Scalar double reference: out[i] = sum_ij A_ij q_i q_j - log_F with q converted to double and
 /// the full (unsymmetrized) 4 x 4 double sum, no SIMD. For tests and benchmarks. Inline for the
 /// same reason as from_parameter_matrix.

@@ -123,10 +123,13 @@ void angular_distance_deg(const QuaternionT<T>& ref, QuaternionInput<T> b,
 inline constexpr double kUnitBandLow = (1 - kUnitNormTolerance) * (1 - kUnitNormTolerance) * (1 + 1e-12);
 inline constexpr double kUnitBandHigh = (1 + kUnitNormTolerance) * (1 + kUnitNormTolerance) * (1 - 1e-12);
 
-/// out[i] = (rows[4i], rows[4i + 1], rows[4i + 2], rows[4i + 3]) for i < out.size(), exact; returns
-/// whether every |out[i]|^2 (accumulated in double) lies in [kUnitBandLow, kUnitBandHigh]: false
-/// for any row outside it, NaN and infinity included (the copy is complete either way; the caller
-/// then checks the rows one by one for its message). `rows` must not overlap `out`.
+/// out[i] = (rows[4i], rows[4i + 1], rows[4i + 2], rows[4i + 3]) for i < out.size(), exact (the
+/// records deinterleaved in registers); returns whether every |out[i]|^2 lies in
+/// [kUnitBandLow, kUnitBandHigh]: false for any row outside it, NaN and infinity included (the copy
+/// is complete either way; the caller then checks the rows one by one for its message). In double
+/// the verdict is exact up to the band's 1e-12 margin; in float |q|^2 is summed in float against
+/// the band narrowed by 1e-6 at each end, so a float row within 1e-6 of its edges may be refused
+/// (and the caller's row-by-row check decides). `rows` must not overlap `out`.
 template <class T>
 bool from_rows(const T* rows, MutableQuaternionSpan<T> out);
 
