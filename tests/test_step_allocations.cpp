@@ -3,6 +3,7 @@
 // global operator new and — outside sanitizer builds — malloc & co., oneTBB's included.
 // Set BMM_ALLOCATION_TRACE=1 to print a backtrace of every counted allocation (for finding one).
 #include "bmm/engine/filters.hpp"
+#include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
 #include "bmm/experiments/synthetic.hpp"
 
@@ -141,6 +142,84 @@ TEST_CASE("a control loop (measurement mixture in place, SMC or M+R step, predic
       check_reset(filter, model, z);
       check_prediction_loop(filter, model, z);
     }
+  }
+}
+
+TEST_CASE("M+R with a measurement capacity allocates nothing from its first step on, for measurements up to it") {
+  const std::vector<Eigen::Vector3d> directions = bmm::training_view_directions();  // 28 components
+  bmm::ViewModelOptions vo;
+  vo.directions = directions;
+  const bmm::ViewClassificationModel model(vo);
+  const std::vector<ViewMeasurement> z = view_sequence(directions, 8);
+  bmm::GaussianModelOptions go;
+  go.kappa = -50;
+  const bmm::GaussianMeasurementModel small(go);  // 2 components
+  for (const int threads : {1, 2}) {
+    CAPTURE(threads);
+    bmm::MultiplyReduceOptions o;
+    o.n_max = 10;
+    o.threads = threads;
+    o.measurement_capacity = directions.size();
+    bmm::MultiplyReduceFilter filter(o);
+    bmm::BinghamMixture likelihood, one;
+    likelihood.reserve(directions.size());
+    one.reserve(2);
+    long count = 0;
+    {
+      AllocationCounter counter;
+      for (std::size_t t = 0; t < z.size(); ++t) {
+        model.measurement_mixture(z[t].camera, z[t].probabilities, likelihood);
+        filter.step(likelihood);
+        small.measurement_mixture(z[t].camera, one);  // smaller measurements in between
+        filter.step(one);
+      }
+      count = counter.count();
+    }
+    CHECK(count == 0);
+    CHECK(filter.steps() == 2 * z.size());
+    // A larger measurement than the capacity still works (it reserves, once).
+    std::vector<double> w(likelihood.weights().begin(), likelihood.weights().end());
+    std::vector<bmm::Bingham> c(likelihood.components().begin(), likelihood.components().end());
+    for (int i = 0; i < 4; ++i) {
+      w.push_back(0.01);
+      c.push_back(bmm::gaussian_noise(-20 - i));
+    }
+    filter.step(bmm::BinghamMixture::from_unnormalized(w, c));
+    CHECK(filter.posterior().size() <= 10);
+  }
+  bmm::MultiplyReduceOptions too_large;
+  too_large.n_max = 1 << 20;
+  too_large.measurement_capacity = 1 << 10;  // 2^30 product components
+  CHECK(too_large.validate().find("measurement_capacity") != std::string::npos);
+  CHECK_THROWS_AS(bmm::MultiplyReduceFilter{too_large}, std::invalid_argument);
+}
+
+TEST_CASE("after MapEstimator::reserve, estimate allocates nothing from its first call on, for mixtures up to the reserved size") {
+  const std::vector<Eigen::Vector3d> directions = bmm::training_view_directions();
+  bmm::ViewModelOptions vo;
+  vo.directions = directions;
+  const bmm::ViewClassificationModel model(vo);
+  const std::vector<ViewMeasurement> z = view_sequence(directions, 3);
+  std::vector<bmm::BinghamMixture> mixtures;
+  for (const ViewMeasurement& m : z) mixtures.push_back(model.measurement_mixture(m.camera, m.probabilities));
+  mixtures.push_back(bmm::BinghamMixture({1.0}, {bmm::gaussian_noise(-30)}));
+  bmm::MapOptions mo;
+  mo.samples = 20000;
+  bmm::MapEstimator warm(mo), cold(mo);
+  warm.reserve(directions.size());
+  long count = 0;
+  std::vector<bmm::MapEstimate> got;
+  got.reserve(mixtures.size());
+  {
+    AllocationCounter counter;
+    for (std::size_t i = 0; i < mixtures.size(); ++i) got.push_back(warm.estimate(mixtures[i], i));
+    count = counter.count();
+  }
+  CHECK(count == 0);
+  for (std::size_t i = 0; i < mixtures.size(); ++i) {  // and the same estimates as without reserve()
+    const bmm::MapEstimate e = cold.estimate(mixtures[i], i);
+    CHECK(e.mode.wxyz() == got[i].mode.wxyz());
+    CHECK(e.log_density == got[i].log_density);
   }
 }
 

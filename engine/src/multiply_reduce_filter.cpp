@@ -19,6 +19,10 @@ std::string MultiplyReduceOptions::validate() const {
            "N_max x measurement components would not fit)";
   if (auto e = filter_detail::check_threads(threads); !e.empty()) return "MultiplyReduceOptions: " + e;
   if (auto e = reduction.validate(); !e.empty()) return "MultiplyReduceOptions.reduction: " + e;
+  if (measurement_capacity > kMaxProductComponents / n_max)
+    return "MultiplyReduceOptions: n_max = " + std::to_string(n_max) + " times measurement_capacity = " +
+           std::to_string(measurement_capacity) + " is more than 2^28 product components (expected at most " +
+           std::to_string(kMaxProductComponents / n_max) + " measurement components)";
   return {};
 }
 
@@ -35,6 +39,25 @@ MultiplyReduceFilter::MultiplyReduceFilter(const MultiplyReduceOptions& options,
   summary_.threads_requested = options_.threads;
   summary_.threads_used = arena_->max_concurrency();
   reset();
+  if (options_.measurement_capacity > 0) reserve(options_.measurement_capacity);
+}
+
+void MultiplyReduceFilter::reserve(std::size_t measurement_components) {
+  arena_->execute([&] { reserve_product(options_.n_max, std::max<std::size_t>(measurement_components, 1)); });
+}
+
+void MultiplyReduceFilter::reserve_product(std::size_t prior_components, std::size_t measurement_components) {
+  if (measurement_components > MultiplyReduceOptions::kMaxProductComponents / prior_components)
+    throw std::invalid_argument("MultiplyReduceOptions: " + std::to_string(prior_components) + " prior times " +
+                                std::to_string(measurement_components) +
+                                " measurement components is more than 2^28 product components (the "
+                                "reduction's n x n tables would not fit size_t)");
+  const std::size_t largest = prior_components * measurement_components;
+  if (largest <= reserved_product_) return;
+  multiplier_.reserve(largest);
+  product_.reserve(largest);
+  reducer_->reserve(largest);
+  reserved_product_ = largest;
 }
 
 MultiplyReduceFilter::~MultiplyReduceFilter() = default;
@@ -75,19 +98,8 @@ const StepSummary& MultiplyReduceFilter::step(const BinghamMixture& measurement)
   arena_->execute([&] {
     auto t0 = Clock::now();
     // Storage for the largest product a measurement of this size can give (n_max x M), reserved
-    // when a measurement is larger than any before: the first step pays, later ones never allocate.
-    const std::size_t largest = std::max(options_.n_max, posterior_.size()) * measurement.size();
-    if (largest > reserved_product_) {
-      if (largest > MultiplyReduceOptions::kMaxProductComponents)  // n_max <= 2^24: no overflow above
-        throw std::invalid_argument("MultiplyReduceOptions: n_max = " + std::to_string(options_.n_max) + " times " +
-                                    std::to_string(measurement.size()) +
-                                    " measurement components is more than 2^28 product components (the "
-                                    "reduction's n x n tables would not fit size_t)");
-      multiplier_.reserve(largest);
-      product_.reserve(largest);
-      reducer_->reserve(largest);
-      reserved_product_ = largest;
-    }
+    // when a measurement is larger than any before (or than measurement_capacity).
+    reserve_product(std::max(options_.n_max, posterior_.size()), measurement.size());
     multiplier_.multiply(posterior_, measurement, product_);
     s.product_seconds = since(t0);
     s.components_before_reduction = product_.size();

@@ -157,6 +157,18 @@ MapEstimator::MapEstimator(const MapOptions& options) : options_(options) {
   if (const std::string e = options_.validate(); !e.empty()) throw std::invalid_argument(e);
 }
 
+void MapEstimator::reserve(std::size_t max_components) {
+  const std::size_t n = options_.samples;
+  samples_.resize(n);
+  log_density_.resize(n);
+  const MutableQuaternionSpan<double> v = samples_.mutable_view();  // the pages written, not just mapped
+  for (std::span<double> c : {v.w, v.x, v.y, v.z}) std::fill(c.begin(), c.end(), 0.0);
+  std::fill(log_density_.begin(), log_density_.end(), 0.0);
+  counts_.reserve(max_components);
+  A_.reserve(max_components);
+  offsets_.reserve(max_components);
+}
+
 MapEstimate MapEstimator::estimate(const BinghamMixture& m, std::uint64_t seed) {
   if (m.empty()) throw std::logic_error("MapEstimator::estimate: the mixture is empty");
   const std::size_t n = options_.samples;

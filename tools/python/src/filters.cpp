@@ -151,22 +151,25 @@ void bind_filters(py::module_& m) {
   py::class_<MultiplyReduceFilter> mr(m, "MultiplyReduceFilter",
                                       "Multiply & reduce (II.C.1): exact product weights, Runnalls reduction to n_max\n"
                                       "components (reduction 'runnalls' or 'pruning'; exact_product_weights=False drops the\n"
-                                      "product integrals, as the older C library did); threads (0: all cores). A reducer\n"
+                                      "product integrals, as the older C library did); threads (0: all cores);\n"
+                                      "measurement_capacity: room reserved now for measurements of up to that many\n"
+                                      "components (no step up to it allocates). A reducer\n"
                                       "written in Python replaces the built-in one:\n"
                                       "reducer.reduce(mixture, n_max) -> BinghamMixture of 1..n_max components.");
   mr.def(py::init([](std::size_t n_max, int threads, const std::string& reduction, bool exact_product_weights,
-                      const py::object& reducer) {
+                      const py::object& reducer, std::size_t measurement_capacity) {
            MultiplyReduceOptions o;
            o.n_max = n_max;
            o.threads = threads;
            o.reduction.method = reduction_of(reduction);
            o.exact_product_weights = exact_product_weights;
+           o.measurement_capacity = measurement_capacity;
            MultiplyReduceStages stages = multiply_reduce_stages(reducer);
            py::gil_scoped_release release;
            return std::make_unique<MultiplyReduceFilter>(o, std::move(stages));
          }),
          py::arg("n_max") = MultiplyReduceOptions{}.n_max, py::arg("threads") = 0, py::arg("reduction") = "runnalls",
-         py::arg("exact_product_weights") = true, py::arg("reducer") = py::none());
+         py::arg("exact_product_weights") = true, py::arg("reducer") = py::none(), py::arg("measurement_capacity") = 0);
   bind_common<MultiplyReduceFilter>(mr);
 }
 

@@ -136,6 +136,8 @@ def test_filters_find_the_truth_repeat_for_a_seed_and_thread_count():
     assert np.array_equal(smc.posterior.weights, smc2.posterior.weights)
     mr, _ = run(lambda: bmm.MultiplyReduceFilter(n_max=5))
     assert len(mr.posterior) <= 5
+    reserved, _ = run(lambda: bmm.MultiplyReduceFilter(n_max=5, measurement_capacity=2))  # the same posterior
+    assert np.array_equal(reserved.posterior.weights, mr.posterior.weights)
     assert angle_deg(mr.map_estimate(seed=1).mode, truth) < 2.0
     # A known rotation moves the M+R posterior exactly: its density at u o q is the old one at q.
     u = random_units(rng, 1)[0]
@@ -169,6 +171,7 @@ def test_bad_input_raises_value_error():
         (lambda: bmm.SmcFilter(particles=0), "particles"),
         (lambda: bmm.SmcFilter(weighting_precision="half"), "'half' is not one of float32, float64"),
         (lambda: bmm.MultiplyReduceFilter(n_max=0), "n_max"),
+        (lambda: bmm.MultiplyReduceFilter(n_max=2**20, measurement_capacity=2**10), "measurement_capacity"),
         (lambda: model.measurement_mixture([1, 1, 0, 0]), "norm"),
         (lambda: model.measurement_mixture([1, 0, 0]), "z: shape (3,)"),
         (lambda: bmm.GaussianMeasurementModel(kappa=5), "kappa = 5 must be < 0"),

@@ -35,6 +35,14 @@ struct MultiplyReduceOptions {
   /// true: w_ij = alpha_i beta_j Int(B_i B_j) (exact Bayes, eq. 13 normalized). false: drop the
   /// integral, w_ij = alpha_i beta_j, as the older C library did — only to show what that costs.
   bool exact_product_weights = true;
+  /// Measurement components the filter reserves room for when it is constructed: the product of up to
+  /// n_max x measurement_capacity components, the multiplier's, the reducer's and the posterior's work
+  /// space, sized and faulted in once, so that no step with a measurement of at most this many
+  /// components ever allocates, the first included (a real-time loop sets it to its model's largest
+  /// measurement, e.g. 28 for the view model). 0: reserved by the first step and again by any step
+  /// whose measurement is larger than any before. n_max x measurement_capacity must be at most
+  /// kMaxProductComponents.
+  std::size_t measurement_capacity = 0;
 
   std::string validate() const;
   bool IsValid() const { return validate().empty(); }
@@ -49,11 +57,17 @@ struct MultiplyReduceStages {
 class MultiplyReduceFilter final : public OrientationFilter {
  public:
   /// Validates the options (std::invalid_argument) and builds the reducer if none is given. The
-  /// product's storage is reserved by the first step (its size depends on the measurement's).
+  /// product's storage is reserved here for options.measurement_capacity measurement components
+  /// (reserve()), else by the first step (its size depends on the measurement's).
   explicit MultiplyReduceFilter(const MultiplyReduceOptions& options = {}, MultiplyReduceStages stages = {});
   ~MultiplyReduceFilter() override;
 
   const StepSummary& step(const BinghamMixture& measurement) override;
+  /// Room for measurements of up to `measurement_components` components (the product of n_max x that
+  /// many, the multiplier's and the reducer's work space), allocated now if more than before: after
+  /// it, a step with such a measurement allocates nothing. std::invalid_argument if the product
+  /// would exceed kMaxProductComponents; a smaller size than before changes nothing.
+  void reserve(std::size_t measurement_components);
   /// The posterior becomes predict(posterior(), u, noise) (models/motion.hpp: each component rotated
   /// exactly and composed with the noise by the second moment; weights unchanged).
   void predict(const Quaternion& u, const Bingham& noise) override;
@@ -78,6 +92,8 @@ class MultiplyReduceFilter final : public OrientationFilter {
   MixtureMultiplier multiplier_;
   BinghamMixture product_;  // prior x measurement, before the reduction (storage reused)
   std::size_t reserved_product_ = 0;  // components product_, multiplier_ and reducer_ have room for
+  // Room for a product of prior x measurement components (std::invalid_argument beyond 2^28); in the arena.
+  void reserve_product(std::size_t prior_components, std::size_t measurement_components);
   BinghamMixture posterior_;
   BinghamMixture next_posterior_;  // the step's reduction, swapped in when the step succeeds
   std::size_t steps_ = 0;

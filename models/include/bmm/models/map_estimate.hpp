@@ -109,6 +109,12 @@ class MapEstimator {
 
   MapEstimate estimate(const BinghamMixture& m, std::uint64_t seed);
 
+  /// The warm-up for a control loop: sizes every buffer for options().samples samples and mixtures
+  /// of up to `max_components` components, and writes them once (so their pages are in memory before
+  /// the first estimate). After it, estimate() of any mixture of at most that many components
+  /// allocates nothing, the first call included. A smaller size than before changes nothing.
+  void reserve(std::size_t max_components);
+
   const MapOptions& options() const { return options_; }
   /// The samples and their log-densities of the last estimate() call.
   QuaternionSpan<double> samples() const { return samples_.view(); }
