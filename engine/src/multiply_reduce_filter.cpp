@@ -1,4 +1,5 @@
 #include "bmm/engine/multiply_reduce_filter.hpp"
+#include "bmm/models/warm_up.hpp"
 
 #include "bmm/models/motion.hpp"
 #include "filter_support.hpp"
@@ -30,6 +31,7 @@ MultiplyReduceFilter::MultiplyReduceFilter(const MultiplyReduceOptions& options,
     : options_(options) {
   if (const std::string e = options_.validate(); !e.empty()) throw std::invalid_argument(e);
   arena_ = filter_detail::choose_arena(options_.arena, options_.threads, owned_arena_);
+  warm_up_threads(arena_);  // the arena's threads now, not in the first step
   reducer_ = stages.reducer ? std::move(stages.reducer) : std::shared_ptr<MixtureReducer>(make_reducer(options_.reduction));
   MixtureProductOptions po;
   po.weights = options_.exact_product_weights ? MixtureProductWeights::exact : MixtureProductWeights::dropped_integral;

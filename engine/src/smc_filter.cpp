@@ -3,6 +3,7 @@
 #include "bmm/kernels/quaternion_batch.hpp"
 #include "bmm/models/motion.hpp"
 #include "bmm/models/sampling.hpp"
+#include "bmm/models/warm_up.hpp"
 #include "filter_support.hpp"
 
 #include <oneapi/tbb/parallel_for.h>
@@ -34,6 +35,7 @@ std::string SmcOptions::validate() const {
 SmcFilter::SmcFilter(const SmcOptions& options, SmcStages stages) : options_(options) {
   if (const std::string e = options_.validate(); !e.empty()) throw std::invalid_argument(e);
   arena_ = filter_detail::choose_arena(options_.arena, options_.threads, owned_arena_);
+  warm_up_threads(arena_);  // the arena's threads now, not in the first step
   resampler_ = stages.resampler ? std::move(stages.resampler) : make_particle_resampler(options_.resampling);
   fitter_ = stages.fitter ? std::move(stages.fitter) : make_mixture_fitter(options_.fit);
   sampler_ = stages.sampler ? std::move(stages.sampler) : make_prior_sampler(options_.sampling);

@@ -1,4 +1,5 @@
 #include "bmm/models/map_estimate.hpp"
+#include "bmm/models/warm_up.hpp"
 
 #include "format_number.hpp"
 
@@ -167,6 +168,7 @@ void MapEstimator::reserve(std::size_t max_components) {
   counts_.reserve(max_components);
   A_.reserve(max_components);
   offsets_.reserve(max_components);
+  warm_up_threads();  // the calling arena's threads (estimate() is parallel in it)
 }
 
 MapEstimate MapEstimator::estimate(const BinghamMixture& m, std::uint64_t seed) {

@@ -27,7 +27,7 @@ int main(int argc, char** argv) {
 
     bmm::SmcOptions o;             // 100k particles, systematic resampling, sample-consensus fit, exact sampler
     o.threads = 2;                 // its own oneTBB arena; or o.arena = &host_arena to share the host's
-    bmm::SmcFilter smc(o);         // validates the options and allocates every buffer, once
+    bmm::SmcFilter smc(o);         // validates the options, allocates every buffer once, starts its threads
     bmm::MultiplyReduceFilter mr;  // N_max 10, Runnalls reduction, exact product weights
     bmm::BinghamMixture z;         // the measurement mixture, rebuilt in place each frame
     bmm::MapEstimator map;         // 50k samples + refinement, buffers reused

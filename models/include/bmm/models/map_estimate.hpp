@@ -111,8 +111,9 @@ class MapEstimator {
 
   /// The warm-up for a control loop: sizes every buffer for options().samples samples and mixtures
   /// of up to `max_components` components, and writes them once (so their pages are in memory before
-  /// the first estimate). After it, estimate() of any mixture of at most that many components
-  /// allocates nothing, the first call included. A smaller size than before changes nothing.
+  /// the first estimate), and starts the calling thread's arena's oneTBB threads (warm_up_threads).
+  /// After it, estimate() of any mixture of at most that many components from that arena allocates
+  /// nothing, the first call included. A smaller size than before changes nothing.
   void reserve(std::size_t max_components);
 
   const MapOptions& options() const { return options_; }
