@@ -192,6 +192,57 @@ TEST_CASE("mixture kernel: empty mixture, single uniform component, dropped zero
   for (double v : out) CHECK(v == doctest::Approx(-1e4 + std::log(3.0)).epsilon(1e-15));
 }
 
+TEST_CASE("mixture coefficients: copies hold the components and not the capacity, moves leave the source empty") {
+  // The M+R filter copies a product (capacity n_max x M) into a posterior reserved for n_max: the
+  // copy must fit there without allocating, and evaluate exactly as the source.
+  std::mt19937_64 rng(7202);
+  const QuaternionArray<double> q = make_points<double>(37, Case{}, rng);
+  MixtureCoefficients<double> source;
+  source.reserve(1000);
+  for (int i = 0; i < 3; ++i) {
+    Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
+    A(i, i) = -10.0 * (i + 1);
+    source.add(A, 0.5 * i, -0.3 * i);
+  }
+  std::vector<double> expected(37), got(37);
+  mixture_log_density<double>(source, q, expected);
+  auto same = [&](const MixtureCoefficients<double>& k) {
+    std::fill(got.begin(), got.end(), 0.0);
+    mixture_log_density<double>(k, q, got);
+    return std::memcmp(got.data(), expected.data(), got.size() * sizeof(double)) == 0;
+  };
+
+  const MixtureCoefficients<double> copy(source);
+  CHECK(copy.size() == 3);
+  CHECK(copy.capacity() == 3);
+  CHECK(same(copy));
+
+  MixtureCoefficients<double> target;
+  target.reserve(8);
+  target.add(Eigen::Matrix4d::Zero(), 0.0, 0.0);
+  target = source;  // fits: the target keeps its storage
+  CHECK(target.size() == 3);
+  CHECK(target.capacity() == 8);
+  CHECK(same(target));
+
+  MixtureCoefficients<double> small;
+  small.reserve(2);
+  small = source;  // does not fit: grows to the source's size
+  CHECK(small.capacity() == 3);
+  CHECK(same(small));
+
+  MixtureCoefficients<double> moved(std::move(small));
+  CHECK(same(moved));
+  CHECK(small.size() == 0);  // NOLINT(bugprone-use-after-move): the documented moved-from state
+  CHECK(small.capacity() == 0);
+  MixtureCoefficients<double> assigned;
+  assigned = std::move(moved);
+  CHECK(same(assigned));
+  CHECK(moved.empty());  // NOLINT(bugprone-use-after-move)
+  moved.add(Eigen::Matrix4d::Zero(), 0.0, 0.0);  // still usable
+  CHECK(moved.size() == 1);
+}
+
 TEST_CASE("mixture kernel: bad arguments are rejected") {
   QuaternionArray<float> q(10);
   std::vector<float> out(9);

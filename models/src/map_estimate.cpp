@@ -160,11 +160,8 @@ MapEstimator::MapEstimator(const MapOptions& options) : options_(options) {
 
 void MapEstimator::reserve(std::size_t max_components) {
   const std::size_t n = options_.samples;
-  samples_.resize(n);
+  samples_.resize(n);  // zero-filled: the pages written, not just mapped
   log_density_.resize(n);
-  const MutableQuaternionSpan<double> v = samples_.mutable_view();  // the pages written, not just mapped
-  for (std::span<double> c : {v.w, v.x, v.y, v.z}) std::fill(c.begin(), c.end(), 0.0);
-  std::fill(log_density_.begin(), log_density_.end(), 0.0);
   counts_.reserve(max_components);
   A_.reserve(max_components);
   offsets_.reserve(max_components);

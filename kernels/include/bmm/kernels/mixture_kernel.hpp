@@ -70,6 +70,7 @@
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace bmm {
@@ -91,13 +92,32 @@ struct MixtureCoefficientsView {
 };
 
 /// Owning SoA coefficient arrays, filled component by component: the 11 arrays live in one
-/// 64-byte aligned buffer (array k at k * capacity), so a copy costs one allocation. Plain data:
-/// safe to pass across the library boundary; clear() + add() within the capacity do not allocate.
+/// 64-byte aligned buffer (array k at k * capacity). Plain data: safe to pass across the library
+/// boundary; clear() + add() within the capacity do not allocate. A copy holds the source's
+/// components only (not its capacity): copy construction allocates once, copy assignment only
+/// when the source has more components than this capacity. A moved-from object is empty.
 template <class T>
 class MixtureCoefficients {
  public:
   /// log2(e): the stored coefficients are those of log2 BMM (see MixtureCoefficientsView).
   static constexpr double kLog2e = 1.442695040888963407359924681001892137;
+
+  MixtureCoefficients() = default;
+  MixtureCoefficients(const MixtureCoefficients& other) { assign(other); }
+  MixtureCoefficients& operator=(const MixtureCoefficients& other) {
+    if (this != &other) assign(other);
+    return *this;
+  }
+  MixtureCoefficients(MixtureCoefficients&& other) noexcept
+      : storage_(std::move(other.storage_)), size_(std::exchange(other.size_, 0)), capacity_(std::exchange(other.capacity_, 0)) {}
+  MixtureCoefficients& operator=(MixtureCoefficients&& other) noexcept {
+    storage_.swap(other.storage_);
+    std::swap(size_, other.size_);
+    std::swap(capacity_, other.capacity_);
+    other.clear();
+    return *this;
+  }
+  ~MixtureCoefficients() = default;
 
   std::size_t size() const { return size_; }
   bool empty() const { return size_ == 0; }
@@ -141,6 +161,17 @@ class MixtureCoefficients {
   operator MixtureCoefficientsView<T>() const { return view(); }
 
  private:
+  /// The other's components, into this storage when they fit (else one allocation of their size).
+  void assign(const MixtureCoefficients& other) {
+    if (other.size_ > capacity_) {
+      storage_ = AlignedVector<T>(11 * other.size_);
+      capacity_ = other.size_;
+    }
+    for (std::size_t k = 0; k < 11; ++k)
+      std::copy_n(other.storage_.begin() + k * other.capacity_, other.size_, storage_.begin() + k * capacity_);
+    size_ = other.size_;
+  }
+
   AlignedVector<T> storage_;
   std::size_t size_ = 0;
   std::size_t capacity_ = 0;
