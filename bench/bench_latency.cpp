@@ -1,9 +1,10 @@
 // Step latency for embedding: 1,000 consecutive SMC and M+R steps on a generated view-classification
 // sequence (the 28-component model), on 1 and 2 threads. Reports the p50, p90, p99 and max step latency
 // (wall clock per step, milliseconds) and the heap allocations per step after the first, counted by
-// replacing the global operator new and the C allocation functions for this program.
+// replacing the global operator new and the C allocation functions for this program. BM_memory_*:
+// the heap memory a filter holds after construction and the most it holds while stepping.
 //
-//   bench/bench_latency [--benchmark_filter=smc|mr]    (BMM_LATENCY_STEPS=N to change the 1,000)
+//   bench/bench_latency [--benchmark_filter=latency_smc|latency_mr|startup|memory]    (BMM_LATENCY_STEPS=N: not 1,000)
 #include "bmm/engine/filters.hpp"
 #include "bmm/models/map_estimate.hpp"
 #include "bmm/models/measurement_models.hpp"
@@ -113,5 +114,67 @@ void BM_latency_mr_views28_nmax10(benchmark::State& state) {
   run_sequence(state, filter);
 }
 BENCHMARK(BM_latency_mr_views28_nmax10)->ArgNames({"threads"})->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+
+// Heap memory per filter: the bytes held after construction and the peak over construction and 28
+// steps (one pass over the training views), above what the program held before; for the SMC filter
+// also with a MapEstimator (50k samples, reserved) estimating after every step.
+constexpr double kMB = 1e6;
+
+void report_memory(benchmark::State& state, const HeapPeak& heap, long constructed) {
+  const long peak = heap.peak(), held = heap.held();  // before the counters' own allocations
+  state.counters["constructed_MB"] = static_cast<double>(constructed) / kMB;
+  state.counters["peak_MB"] = static_cast<double>(peak) / kMB;
+  state.counters["held_after_steps_MB"] = static_cast<double>(held) / kMB;
+}
+
+void BM_memory_smc_views28(benchmark::State& state) {
+  const std::vector<bmm::BinghamMixture> z = bmm_bench::view_sequence(28);
+  const bool with_map = state.range(1) != 0;
+  for (auto _ : state) {
+    const HeapPeak heap;
+    bmm::SmcOptions o;
+    o.particles = static_cast<std::size_t>(state.range(0));
+    bmm::SmcFilter filter(o);
+    bmm::MapEstimator map_estimator;
+    if (with_map) map_estimator.reserve(28);
+    const long constructed = heap.held();
+    for (std::size_t t = 0; t < z.size(); ++t) {
+      filter.step(z[t]);
+      if (with_map) benchmark::DoNotOptimize(map_estimator.estimate(filter.posterior(), t));
+    }
+    report_memory(state, heap, constructed);
+  }
+}
+BENCHMARK(BM_memory_smc_views28)
+    ->ArgNames({"particles", "map"})
+    ->Args({10000, 0})
+    ->Args({100000, 0})
+    ->Args({100000, 1})
+    ->Args({1000000, 0})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_memory_mr_views28(benchmark::State& state) {
+  const std::vector<bmm::BinghamMixture> z = bmm_bench::view_sequence(28);
+  for (auto _ : state) {
+    const HeapPeak heap;
+    bmm::MultiplyReduceOptions o;
+    o.n_max = static_cast<std::size_t>(state.range(0));
+    o.measurement_capacity = static_cast<std::size_t>(state.range(1));
+    bmm::MultiplyReduceFilter filter(o);
+    const long constructed = heap.held();
+    for (const bmm::BinghamMixture& m : z) filter.step(m);
+    report_memory(state, heap, constructed);
+  }
+}
+BENCHMARK(BM_memory_mr_views28)
+    ->ArgNames({"n_max", "capacity"})
+    ->Args({10, 0})
+    ->Args({10, 28})
+    ->Args({50, 28})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace

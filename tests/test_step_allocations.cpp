@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <new>
 #include <numbers>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -154,10 +155,13 @@ TEST_CASE("M+R with a measurement capacity allocates nothing from its first step
   bmm::GaussianModelOptions go;
   go.kappa = -50;
   const bmm::GaussianMeasurementModel small(go);  // 2 components
-  for (const int threads : {1, 2}) {
+  for (const std::pair<int, std::size_t>& run : {std::pair<int, std::size_t>{1, 10}, {2, 10}, {2, 50}}) {
+    const int threads = run.first;
+    const std::size_t n_max = run.second;  // 50: the first step copies the product (no reduction)
     CAPTURE(threads);
+    CAPTURE(n_max);
     bmm::MultiplyReduceOptions o;
-    o.n_max = 10;
+    o.n_max = n_max;
     o.threads = threads;
     o.measurement_capacity = directions.size();
     bmm::MultiplyReduceFilter filter(o);
@@ -185,7 +189,7 @@ TEST_CASE("M+R with a measurement capacity allocates nothing from its first step
       c.push_back(bmm::gaussian_noise(-20 - i));
     }
     filter.step(bmm::BinghamMixture::from_unnormalized(w, c));
-    CHECK(filter.posterior().size() <= 10);
+    CHECK(filter.posterior().size() <= n_max);
   }
   bmm::MultiplyReduceOptions too_large;
   too_large.n_max = 1 << 20;
@@ -243,3 +247,25 @@ TEST_CASE("the counting allocator counts") {
   CHECK(count == 1);
 #endif
 }
+
+#if BMM_COUNT_MALLOC
+TEST_CASE("the heap-bytes tracker sees a block's bytes while it is held, and its release") {
+  // bench_latency's memory figures come from it: a 3 MB block (from the mmap'ed range), a 1000-byte
+  // one, each between its size and its size plus the allocator's slack (one page for the large one).
+  constexpr long kLarge = 3L << 20, kSmall = 1000, kPage = 4096;
+  for (const long bytes : {kLarge, kSmall}) {
+    const HeapPeak heap;
+    long held = 0;
+    {
+      std::vector<unsigned char> v(static_cast<std::size_t>(bytes), 1);
+      held = heap.held();
+      CHECK(v.back() == 1);
+    }
+    CHECK(held >= bytes);
+    CHECK(held <= bytes + (bytes == kLarge ? kPage : 64));
+    CHECK(heap.peak() >= bytes);
+    CHECK(heap.peak() <= bytes + (bytes == kLarge ? kPage : 64));
+    CHECK(heap.held() == 0);
+  }
+}
+#endif

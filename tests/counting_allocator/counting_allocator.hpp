@@ -5,7 +5,9 @@
 // functions too, so allocations inside oneTBB and other libraries are counted as well.
 //
 // g_allocations counts every allocation of the process (all threads) from start-up; AllocationCounter
-// measures a scope. With BMM_ALLOCATION_TRACE=1 in the environment, every allocation counted inside an
+// measures a scope. Where the C functions are replaced, g_live_bytes and g_peak_bytes also track the
+// heap bytes held (malloc_usable_size: each block with its allocator slack); HeapPeak measures a
+// scope's peak above its start. With BMM_ALLOCATION_TRACE=1 in the environment, every allocation counted inside an
 // AllocationCounter scope prints a backtrace on stderr (for finding one).
 #include <atomic>
 #include <cstddef>
@@ -36,6 +38,7 @@ namespace {
 
 std::atomic<long> g_allocations{0};
 std::atomic<int> g_tracing_scopes{0};
+std::atomic<long> g_live_bytes{0}, g_peak_bytes{0};
 #if BMM_COUNT_MALLOC
 thread_local bool in_trace = false;
 #endif
@@ -55,7 +58,36 @@ void count_one() {
 #endif
 }
 
+#if BMM_COUNT_MALLOC
+void* note_allocated(void* p) {
+  if (p) {
+    const long now = g_live_bytes.fetch_add(static_cast<long>(malloc_usable_size(p)), std::memory_order_relaxed) +
+                     static_cast<long>(malloc_usable_size(p));
+    long peak = g_peak_bytes.load(std::memory_order_relaxed);
+    while (now > peak && !g_peak_bytes.compare_exchange_weak(peak, now, std::memory_order_relaxed)) {
+    }
+  }
+  return p;
+}
+void note_freed(void* p) {
+  if (p) g_live_bytes.fetch_sub(static_cast<long>(malloc_usable_size(p)), std::memory_order_relaxed);
+}
+#endif
+
 }  // namespace
+
+/// The heap bytes held at its construction and the most held (by all threads) since, where the C
+/// allocation functions are counted (BMM_COUNT_MALLOC); 0 elsewhere.
+class HeapPeak {
+ public:
+  HeapPeak() : start_(g_live_bytes.load()) { g_peak_bytes.store(start_); }
+  long start() const { return start_; }
+  long held() const { return g_live_bytes.load() - start_; }
+  long peak() const { return g_peak_bytes.load() - start_; }
+
+ private:
+  long start_;
+};
 
 /// Counts the allocations made (by any thread) while it is alive.
 class AllocationCounter {
@@ -85,30 +117,39 @@ void __libc_free(void*);
 
 void* malloc(std::size_t n) {
   count_one();
-  return __libc_malloc(n);
+  return note_allocated(__libc_malloc(n));
 }
 void* calloc(std::size_t n, std::size_t size) {
   count_one();
-  return __libc_calloc(n, size);
+  return note_allocated(__libc_calloc(n, size));
 }
 void* realloc(void* p, std::size_t n) {
   count_one();
-  return __libc_realloc(p, n);
+  const long before = p ? static_cast<long>(malloc_usable_size(p)) : 0;
+  void* q = __libc_realloc(p, n);
+  if (q || n == 0) {  // p is gone (a failed realloc keeps it)
+    g_live_bytes.fetch_sub(before, std::memory_order_relaxed);
+    note_allocated(q);
+  }
+  return q;
 }
 void* memalign(std::size_t alignment, std::size_t n) {
   count_one();
-  return __libc_memalign(alignment, n);
+  return note_allocated(__libc_memalign(alignment, n));
 }
 void* aligned_alloc(std::size_t alignment, std::size_t n) {
   count_one();
-  return __libc_memalign(alignment, n);
+  return note_allocated(__libc_memalign(alignment, n));
 }
 int posix_memalign(void** p, std::size_t alignment, std::size_t n) {
   count_one();
-  *p = __libc_memalign(alignment, n);
+  *p = note_allocated(__libc_memalign(alignment, n));
   return *p ? 0 : 12;  // ENOMEM
 }
-void free(void* p) { __libc_free(p); }
+void free(void* p) {
+  note_freed(p);
+  __libc_free(p);
+}
 }
 #endif
 
@@ -117,7 +158,7 @@ void free(void* p) { __libc_free(p); }
 namespace {
 void* raw_allocate(std::size_t n, std::size_t alignment) {
 #if BMM_COUNT_MALLOC
-  return alignment <= alignof(std::max_align_t) ? __libc_malloc(n) : __libc_memalign(alignment, n);
+  return note_allocated(alignment <= alignof(std::max_align_t) ? __libc_malloc(n) : __libc_memalign(alignment, n));
 #else
   void* p = nullptr;
   return posix_memalign(&p, alignment < sizeof(void*) ? sizeof(void*) : alignment, n) == 0 ? p : nullptr;
@@ -162,4 +203,5 @@ void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::f
 
 namespace bmm::test {
 using ::AllocationCounter;
+using ::HeapPeak;
 }
