@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include <sys/resource.h>
+
 #include "counting_allocator.hpp"  // counts every operator new and malloc of this program
 #include "view_scenes.hpp"
 
@@ -69,13 +71,22 @@ void BM_latency_smc_views28(benchmark::State& state) {
 }
 BENCHMARK(BM_latency_smc_views28)->ArgNames({"threads"})->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
-// Start-up: constructing an SMC filter (100k particles) and a MapEstimator (50k samples), the first
-// step and the first MAP, against the median of the next seven steps and MAPs (the steady state).
+/// The process's minor page faults so far (first touches of fresh memory).
+long minor_faults() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_minflt;
+}
+
+// Start-up: constructing an SMC filter (100k particles) and a MapEstimator (50k samples, reserved
+// for the view model's 28 components), the first step and the first MAP, against the median of the
+// next seven steps and MAPs (the steady state); the minor page faults (first touches) of each.
 void BM_startup_smc_views28(benchmark::State& state) {
   using clock = std::chrono::steady_clock;
   const auto ms = [](clock::time_point t0) { return std::chrono::duration<double, std::milli>(clock::now() - t0).count(); };
   const std::vector<bmm::BinghamMixture> z = bmm_bench::view_sequence(8);
   double construct = 0, first_step = 0, first_map = 0;
+  long first_step_faults = 0, first_map_faults = 0, later_faults = 0;
   std::vector<double> steps, maps;
   for (auto _ : state) {
     auto t0 = clock::now();
@@ -84,14 +95,19 @@ void BM_startup_smc_views28(benchmark::State& state) {
     o.threads = static_cast<int>(state.range(0));
     bmm::SmcFilter filter(o);
     bmm::MapEstimator map_estimator;
+    map_estimator.reserve(28);  // the view model's components
     construct = ms(t0);
     for (std::size_t t = 0; t < z.size(); ++t) {
+      long faults = minor_faults();
       t0 = clock::now();
       filter.step(z[t]);
       (t == 0 ? first_step : steps.emplace_back()) = ms(t0);
+      (t == 0 ? first_step_faults : later_faults) += minor_faults() - faults;
+      faults = minor_faults();
       t0 = clock::now();
       benchmark::DoNotOptimize(map_estimator.estimate(filter.posterior(), t));
       (t == 0 ? first_map : maps.emplace_back()) = ms(t0);
+      (t == 0 ? first_map_faults : later_faults) += minor_faults() - faults;
     }
   }
   const auto median = [](std::vector<double> v) {
@@ -103,6 +119,9 @@ void BM_startup_smc_views28(benchmark::State& state) {
   state.counters["steady_step_ms"] = median(steps);
   state.counters["first_map_ms"] = first_map;
   state.counters["steady_map_ms"] = median(maps);
+  state.counters["first_step_page_faults"] = static_cast<double>(first_step_faults);
+  state.counters["first_map_page_faults"] = static_cast<double>(first_map_faults);
+  state.counters["later_page_faults"] = static_cast<double>(later_faults);  // the next seven steps and MAPs
 }
 BENCHMARK(BM_startup_smc_views28)->ArgNames({"threads"})->Arg(2)->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 

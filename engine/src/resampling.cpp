@@ -279,20 +279,25 @@ Resampler::Resampler(const ResamplingOptions& options) : options_(options) {
 }
 
 void Resampler::reserve(std::size_t particles, std::size_t offspring) {
+  // Sized, not only reserved: the pages are written now rather than faulted in by the first call
+  // (the calls resize within these sizes, which allocates and touches nothing new).
+  const auto presize = [](auto& v, std::size_t k) {
+    if (v.size() < k) v.resize(k);
+  };
   const std::size_t block = options_.block_size;
-  cumulative_.reserve(particles);
-  blocks_.reserve(block_count(particles, block));
-  distinct_.reserve(block_count(particles, block));
+  presize(cumulative_, particles);
+  presize(blocks_, block_count(particles, block));
+  presize(distinct_, block_count(particles, block));
   if (options_.scheme == ResamplingScheme::residual) {
-    weights_.reserve(particles);
-    counts_.reserve(particles);
+    presize(weights_, particles);
+    presize(counts_, particles);
   }
   if (options_.scheme != ResamplingScheme::systematic) {
-    positions_.reserve(offspring + 2);
-    block_sums_.reserve(block_count(offspring, block) + 1);
+    presize(positions_, offspring + 2);
+    presize(block_sums_, block_count(offspring, block) + 1);
   }
   if (options_.scheme == ResamplingScheme::multinomial || options_.scheme == ResamplingScheme::residual)
-    ancestors_.reserve(offspring);
+    presize(ancestors_, offspring);
 }
 
 // Per block: max, flags, then w = exp(l - block max) and its prefix sums; then, in block order, the

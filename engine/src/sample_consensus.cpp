@@ -37,7 +37,7 @@ void SampleConsensusFitter::reserve(std::size_t max_samples, bool weighted) {
   for (BlockBuffer& set : work_->sets) set.reserve(nb, weighted);  // zero-filled: pages touched
   work_->input_count.reserve(nb);
   work_->input_weight.reserve(nb);
-  if (weighted) work_->input_prefix.reserve(max_samples);
+  if (weighted && work_->input_prefix.size() < max_samples) work_->input_prefix.resize(max_samples);  // touched too
   work_->blocks.reserve(nb);
   const std::size_t m = std::min(max_samples, options_.scoring_samples);
   if (work_->scoring.size() < m) work_->scoring.resize(m);

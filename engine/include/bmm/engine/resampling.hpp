@@ -87,8 +87,8 @@ class Resampler {
   /// Validates `options` (std::invalid_argument with the reason).
   explicit Resampler(const ResamplingOptions& options = {});
 
-  /// Allocates the scratch for up to `particles` inputs and `offspring` outputs now, so that calls
-  /// within those sizes allocate nothing.
+  /// Allocates and writes the scratch for up to `particles` inputs and `offspring` outputs now, so
+  /// that calls within those sizes allocate nothing and touch no fresh page.
   void reserve(std::size_t particles, std::size_t offspring);
 
   /// Writes ancestors.size() ancestor indices (ascending) into `ancestors`. Throws
