@@ -20,6 +20,7 @@ option(BMM_BUILD_PYTHON "Build the Python package bmm (tools/python) when pybind
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 include(cmake/Warnings.cmake)
+include(cmake/SimdTargets.cmake)
 
 # Every dependency is a Debian package (tools/install-deps.sh installs them all).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -33,11 +34,12 @@ find_path(PCG_INCLUDE_DIR pcg_random.hpp REQUIRED)  # libpcg-cpp-dev is header-o
 # bmm::bmm is the estimator (kernels, models, io, engine); the experiment machinery (sweeps, synthetic
 # data, EGI plot data) is bmm::experiments, linked separately. A layer's src/ is on its own include path
 # only; what several layers share privately is a build-tree-only INTERFACE target:
-#   bmm_internal     kernels/internal: number formatting, the PCG stream, SIMD block and RNG helpers
+#   bmm_internal     kernels/internal: number formatting, the PCG stream, SIMD block, RNG and dispatch helpers
 #   bmm_io_internal  io/internal: printable error text and JSON parse-error messages
 add_library(bmm_internal INTERFACE)
 target_include_directories(bmm_internal INTERFACE ${PROJECT_SOURCE_DIR}/kernels/internal)
 target_include_directories(bmm_internal SYSTEM INTERFACE ${PCG_INCLUDE_DIR} ${xsimd_INCLUDE_DIRS})
+target_compile_definitions(bmm_internal INTERFACE ${bmm_simd_definitions})  # for simd_dispatch.hpp
 add_library(bmm_io_internal INTERFACE)
 target_include_directories(bmm_io_internal INTERFACE ${PROJECT_SOURCE_DIR}/io/internal)
 target_link_libraries(bmm_io_internal INTERFACE nlohmann_json::nlohmann_json)
@@ -50,6 +52,7 @@ function(bmm_add_layer name dir)
   add_library(bmm::${name} ALIAS ${target})
   set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME ${name})
   file(GLOB layer_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${dir}/src/*.cpp)
+  list(FILTER layer_sources EXCLUDE REGEX "_simd\\.cpp$")  # compiled per SIMD target (bmm_add_simd_sources)
   target_sources(${target} PRIVATE ${layer_sources})
   target_include_directories(${target} PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/${dir}/include>
@@ -75,6 +78,7 @@ endfunction()
 
 bmm_add_layer(kernels kernels)
 target_link_libraries(bmm_kernels PRIVATE $<BUILD_INTERFACE:bmm_internal>)
+bmm_add_simd_sources(bmm_kernels DIR kernels LINK bmm_internal)
 bmm_add_layer(models models)
 target_link_libraries(bmm_models PUBLIC bmm_kernels PRIVATE $<BUILD_INTERFACE:bmm_internal>)
 bmm_add_layer(io io)

@@ -2,6 +2,8 @@
 // standard output; every failure is ONE line "bmm[ <cmd>]: error: ..." on standard error, exit 2.
 #include "common.hpp"
 
+#include "bmm/kernels/simd_target.hpp"
+
 #include <cstddef>
 #include <exception>
 #include <iostream>
@@ -29,7 +31,15 @@ int main(int argc, char** argv) {
   CLI::App app{"bmm " BMM_VERSION ": Bingham distributions on S^3 for 3-D orientations "
                "(unit quaternions w,x,y,z; Hamilton product)",
                "bmm"};
-  app.set_version_flag("--version", "bmm " BMM_VERSION);
+  // The SIMD target is chosen on first use (BMM_SIMD or the CPU); an invalid BMM_SIMD is reported
+  // as any other error.
+  app.set_version_flag("--version", [] {
+    std::string supported;
+    for (const bmm::SimdTarget t : bmm::simd_targets_supported())
+      (supported += supported.empty() ? "" : " ") += bmm::simd_target_name(t);
+    return "bmm " BMM_VERSION "\nsimd: " + std::string(bmm::simd_target_name(bmm::simd_target())) +
+           " (supported here: " + supported + "; BMM_SIMD forces one)";
+  });
   // At most one; "none" is reported after parsing, so that an unknown flag is named first.
   app.require_subcommand(0, 1);
   app.footer(
@@ -63,6 +73,8 @@ int main(int argc, char** argv) {
     return std::cout ? 0 : bmm::cli::report_error(command, "cannot write to standard output");
   } catch (const CLI::ParseError& e) {
     return bmm::cli::report_error(command, std::string(e.what()) + " (see 'bmm " + (command.empty() ? "" : command + " ") + "--help')");
+  } catch (const std::exception& e) {  // --version with a BMM_SIMD this CPU cannot run
+    return bmm::cli::report_error(command, e.what());
   }
   if (app.get_subcommands().empty())
     return bmm::cli::report_error("", "a subcommand is required: one of " + names + " (see 'bmm --help')");

@@ -2,8 +2,9 @@
 // Batch quaternion kernels over structure-of-arrays views (soa.hpp), explicitly vectorized.
 //
 // Every kernel is a free function over spans; T is float or double (explicitly instantiated in
-// quaternion_batch.cpp, where the SIMD code lives; no SIMD type appears here). T is deduced from
-// the output view (or from the fixed quaternion), so the inputs accept anything convertible to
+// quaternion_batch_simd.cpp, where the SIMD code lives, compiled once per SIMD target: simd_target.hpp;
+// no SIMD type appears here). T is deduced from the output view (or from the fixed quaternion), so
+// the inputs accept anything convertible to
 // QuaternionSpan<T>: a QuaternionArray<T>, a MutableQuaternionSpan<T>, a QuaternionSpan<T>.
 //
 // Contract shared by all kernels:
