@@ -86,6 +86,7 @@ bmm_add_layer(io io)
 target_link_libraries(bmm_io PUBLIC bmm_models PRIVATE $<BUILD_INTERFACE:bmm_internal> $<BUILD_INTERFACE:bmm_io_internal>)
 bmm_add_layer(engine engine)
 target_link_libraries(bmm_engine PUBLIC bmm_models PRIVATE $<BUILD_INTERFACE:bmm_internal>)
+bmm_add_simd_sources(bmm_engine DIR engine LINK bmm_models bmm_internal)
 bmm_add_layer(experiments tools/experiments)
 target_link_libraries(bmm_experiments PUBLIC bmm_engine bmm_io
   PRIVATE $<BUILD_INTERFACE:bmm_internal> $<BUILD_INTERFACE:bmm_io_internal>)

@@ -3,7 +3,8 @@
 #
 # bmm_add_simd_sources(<layer target> LINK <targets>... ) adds the layer's src/*_simd.cpp: per
 # target an OBJECT library (BMM_SIMD_NS=simd_<target>), its objects partially linked (ld -r) into one
-# relocatable object whose only global symbols are those of namespace bmm::simd_<target>: every other
+# relocatable object whose only global symbols are those naming namespace bmm::simd_<target> (its
+# functions, and member templates specialized for its Tag): every other
 # definition, including the inline functions and template instances of Eigen, xsimd and the standard
 # library that the target's flags compiled, becomes local (objcopy), and the COMDAT groups that would
 # let the final link keep one target's copy for all are dissolved. That object is a source of the layer.
@@ -71,7 +72,7 @@ function(bmm_add_simd_sources layer)
     set(relocatable ${CMAKE_CURRENT_BINARY_DIR}/${objects}.o)
     add_custom_command(OUTPUT ${relocatable}
       COMMAND ${CMAKE_LINKER} -r -o ${relocatable}.partial $<TARGET_OBJECTS:${objects}>
-      COMMAND ${CMAKE_OBJCOPY} --wildcard "--keep-global-symbol=*3bmm${length}simd_${t}*"
+      COMMAND ${CMAKE_OBJCOPY} --wildcard "--keep-global-symbol=*${length}simd_${t}*"
               --remove-section=.group ${relocatable}.partial ${relocatable}
       COMMAND ${CMAKE_COMMAND} -E remove ${relocatable}.partial
       DEPENDS ${objects} $<TARGET_OBJECTS:${objects}>

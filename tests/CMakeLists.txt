@@ -38,3 +38,9 @@ foreach(source ${test_sources})
   doctest_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 endforeach()
 add_subdirectory(snippets)  # the docs' C++ snippets, compiled and run
+
+# The per-target objects of the SIMD dispatch hold only their target's symbols and instructions.
+if(bmm_simd_baseline STREQUAL "sse2")
+  add_test(NAME simd_objects COMMAND ${CMAKE_COMMAND} -DDIR=${PROJECT_BINARY_DIR} -DNM=${CMAKE_NM}
+           -DOBJDUMP=${CMAKE_OBJDUMP} "-DTARGETS=${bmm_simd_targets}" -P ${CMAKE_CURRENT_SOURCE_DIR}/simd_objects_check.cmake)
+endif()

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# The whole test suite on a fresh Debian machine: dependencies, release build + tests, the API
-# reference, a clang 14 build of every target (no tests), the installed package built into a separate
-# consumer project, the ASan+UBSan build + tests, the ThreadSanitizer build of the TBB-parallel tests
-# (on a TSan-built oneTBB), and a short run of every fuzzer. The release (g++) and clang builds treat
-# compiler warnings as errors, the API reference Doxygen's warnings.
+# The whole test suite on a fresh Debian machine: dependencies, release build + tests (once per SIMD
+# target the CPU supports), the API reference, a clang 14 build of every target (no tests), the
+# installed package built into a separate consumer project, the ASan+UBSan build + tests, the
+# ThreadSanitizer build of the TBB-parallel tests (on a TSan-built oneTBB), and a short run of every
+# fuzzer. The release (g++) and clang builds treat compiler warnings as errors, the API reference
+# Doxygen's warnings.
 # Usage: bash tools/run-tests.sh [--no-sanitizers]
 #   BMM_CI_FUZZ_SECONDS  seconds per fuzz target (default 15; the documented long run is
 #                        `bash tools/fuzz.sh`, 600 s per target)
@@ -22,6 +23,18 @@ cmake --preset release -DBMM_WARNINGS_AS_ERRORS=ON
 cmake --build --preset release -j "$jobs"
 ctest --preset release
 stage_done "release build and tests"
+
+# The suite once more per SIMD target the CPU supports besides the widest (the default run above),
+# forced by BMM_SIMD, as Highway runs its tests per target.
+targets=$(./build/release/tools/bmm --version | sed -n 's/^simd: \([a-z0-9]*\) (supported here: \([a-z0-9 ]*\);.*/\2/p')
+widest=$(./build/release/tools/bmm --version | sed -n 's/^simd: \([a-z0-9]*\) .*/\1/p')
+[ -n "$targets" ] && [ -n "$widest" ] || { echo "run-tests: cannot read the SIMD targets from bmm --version" >&2; exit 1; }
+for t in $targets; do
+  [ "$t" = "$widest" ] && continue
+  echo "== release tests with BMM_SIMD=$t"
+  BMM_SIMD=$t ctest --preset release
+done
+stage_done "release tests per SIMD target ($targets)"
 
 echo "== API reference (Doxygen, warnings fail it)"
 cmake --build --preset release --target docs

@@ -49,24 +49,41 @@ inline SimdTarget active() {
 #if BMM_SIMD_HAVE_SSE4
 #define BMM_SIMD_DECLARE_SSE4(...) namespace bmm::simd_sse4 { __VA_ARGS__ }
 #define BMM_SIMD_CASE_SSE4(...) case ::bmm::SimdTarget::sse4: return ::bmm::simd_sse4::__VA_ARGS__;
+#define BMM_SIMD_TAGGED_CASE_SSE4(f, ...) case ::bmm::SimdTarget::sse4: return f<::bmm::simd_sse4::Tag>(__VA_ARGS__);
+#define BMM_SIMD_EACH_SSE4(M) M(simd_sse4)
 #else
 #define BMM_SIMD_DECLARE_SSE4(...)
 #define BMM_SIMD_CASE_SSE4(...)
+#define BMM_SIMD_TAGGED_CASE_SSE4(f, ...)
+#define BMM_SIMD_EACH_SSE4(M)
 #endif
 #if BMM_SIMD_HAVE_AVX2
 #define BMM_SIMD_DECLARE_AVX2(...) namespace bmm::simd_avx2 { __VA_ARGS__ }
 #define BMM_SIMD_CASE_AVX2(...) case ::bmm::SimdTarget::avx2: return ::bmm::simd_avx2::__VA_ARGS__;
+#define BMM_SIMD_TAGGED_CASE_AVX2(f, ...) case ::bmm::SimdTarget::avx2: return f<::bmm::simd_avx2::Tag>(__VA_ARGS__);
+#define BMM_SIMD_EACH_AVX2(M) M(simd_avx2)
 #else
 #define BMM_SIMD_DECLARE_AVX2(...)
 #define BMM_SIMD_CASE_AVX2(...)
+#define BMM_SIMD_TAGGED_CASE_AVX2(f, ...)
+#define BMM_SIMD_EACH_AVX2(M)
 #endif
 #if BMM_SIMD_HAVE_AVX512
 #define BMM_SIMD_DECLARE_AVX512(...) namespace bmm::simd_avx512 { __VA_ARGS__ }
 #define BMM_SIMD_CASE_AVX512(...) case ::bmm::SimdTarget::avx512: return ::bmm::simd_avx512::__VA_ARGS__;
+#define BMM_SIMD_TAGGED_CASE_AVX512(f, ...) case ::bmm::SimdTarget::avx512: return f<::bmm::simd_avx512::Tag>(__VA_ARGS__);
+#define BMM_SIMD_EACH_AVX512(M) M(simd_avx512)
 #else
 #define BMM_SIMD_DECLARE_AVX512(...)
 #define BMM_SIMD_CASE_AVX512(...)
+#define BMM_SIMD_TAGGED_CASE_AVX512(f, ...)
+#define BMM_SIMD_EACH_AVX512(M)
 #endif
+
+/// M(namespace) for the namespace of every compiled target (e.g. to declare the explicit
+/// specializations of a class's member templates, one per target's Tag).
+#define BMM_SIMD_FOR_EACH_NS(M) \
+  M(BMM_SIMD_BASELINE_NS) BMM_SIMD_EACH_SSE4(M) BMM_SIMD_EACH_AVX2(M) BMM_SIMD_EACH_AVX512(M)
 
 /// Declares the entry points `...` in the namespace of every compiled target (at global scope).
 #define BMM_SIMD_DECLARE(...)                                           \
@@ -86,3 +103,14 @@ inline SimdTarget active() {
 
 /// `return <namespace of the active target>::call;`.
 #define BMM_SIMD_DISPATCH(...) BMM_SIMD_DISPATCH_TO(::bmm::simd_dispatch::active(), __VA_ARGS__)
+
+/// `return f<Tag>(args...);` with the active target's tag type (`struct Tag;` in each target's
+/// namespace): for member function templates of a class whose SIMD work is compiled per target,
+/// explicitly specialized for each target's Tag in its *_simd.cpp.
+#define BMM_SIMD_DISPATCH_TAGGED(f, ...)                                \
+  switch (::bmm::simd_dispatch::active()) {                             \
+    BMM_SIMD_TAGGED_CASE_AVX512(f, __VA_ARGS__)                         \
+    BMM_SIMD_TAGGED_CASE_AVX2(f, __VA_ARGS__)                           \
+    BMM_SIMD_TAGGED_CASE_SSE4(f, __VA_ARGS__)                           \
+    default: return f<::bmm::BMM_SIMD_BASELINE_NS::Tag>(__VA_ARGS__);   \
+  }

@@ -131,14 +131,26 @@ class Resampler {
     double total;             // W = C_{M-1}
     std::size_t last;         // first i with C_i = W: the last particle that can be chosen
   };
+  // The SIMD work is compiled once per SIMD target (resampling_simd.cpp): Target is the library's
+  // tag type of one target, and resample() and offspring_counts() forward to the one in use.
+  template <class Target>
+  ResamplingSummary resample_on(std::span<const double> log_weights, std::uint64_t seed, std::uint64_t stream,
+                                std::span<std::uint32_t> ancestors);
+  template <class Target>
+  ResamplingSummary offspring_counts_on(std::span<const double> log_weights, std::uint64_t seed, std::uint64_t stream,
+                                        std::size_t offspring, std::span<std::uint32_t> counts);
   /// materialize = false leaves C_i as the block-local prefix sums, with what is needed to finish
   /// them per element in the block stats (the systematic counts: one pass over C fewer).
+  template <class Target>
   Normalized normalize(std::span<const double> log_weights, bool keep_weights, ResamplingSummary& summary,
                        bool materialize = true);
   // normalize()'s passes, in order.
+  template <class Target>
   void block_exponentials(std::span<const double> log_weights, bool keep_weights);
   double combine_blocks(std::span<const double> log_weights, ResamplingSummary& summary);
+  template <class Target>
   Normalized unmaterialized_total(std::size_t n, double top, ResamplingSummary& summary);
+  template <class Target>
   void materialize_cumulative(std::size_t n);
 
   ResamplingOptions options_;
