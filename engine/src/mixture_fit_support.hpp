@@ -4,8 +4,7 @@
 // moments, the input check, and the constants more than one of them uses.
 #include "bmm/engine/mixture_fit.hpp"
 #include "bmm/kernels/bingham_kernel.hpp"
-
-#include <xsimd/xsimd.hpp>
+#include "bmm/kernels/moments.hpp"
 
 #include <Eigen/Core>
 
@@ -19,9 +18,6 @@
 #include <vector>
 
 namespace bmm::fit_impl {
-
-using Batch = xsimd::batch<double>;
-constexpr std::size_t kWidth = Batch::size;
 
 /// log of the uniform density on S^3, log(1 / (2 pi^2)).
 inline const double kLogUniform = -std::log(2.0 * std::numbers::pi * std::numbers::pi);
@@ -44,14 +40,10 @@ inline double seconds_since(std::chrono::steady_clock::time_point start) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Weighted second moments: weight = sum f, s = sum f (ww, wx, wy, wz, xx, xy, xz, yy, yz, zz).
+// Weighted second moments: weight = sum f, s = sum f (ww, wx, wy, wz, xx, xy, xz, yy, yz, zz),
+// squares = sum f^2, count = #{f > 0} (bmm/kernels/moments.hpp).
 
-struct Moments {
-  double weight = 0;
-  double squares = 0;  // sum f^2
-  std::array<double, 10> s{};
-  std::size_t count = 0;  // samples with f > 0
-
+struct Moments : SecondMomentSums {
   void add(const Moments& o) {
     weight += o.weight;
     squares += o.squares;
@@ -70,59 +62,8 @@ struct Moments {
   }
 };
 
-/// Adds f[i] * monomials(q[i]) for i < q.size() (SIMD; the tail through a zero-padded register).
-inline void accumulate_moments(QuaternionSpan<double> q, const double* f, Moments& m) {
-  const std::size_t n = q.size();
-  std::array<Batch, 12> acc;
-  acc.fill(Batch(0.0));
-  std::size_t count = 0;
-  auto body = [&](const Batch& w, const Batch& x, const Batch& y, const Batch& z, const Batch& c) {
-    const Batch cw = c * w, cx = c * x, cy = c * y;
-    acc[0] = xsimd::fma(cw, w, acc[0]);
-    acc[1] = xsimd::fma(cw, x, acc[1]);
-    acc[2] = xsimd::fma(cw, y, acc[2]);
-    acc[3] = xsimd::fma(cw, z, acc[3]);
-    acc[4] = xsimd::fma(cx, x, acc[4]);
-    acc[5] = xsimd::fma(cx, y, acc[5]);
-    acc[6] = xsimd::fma(cx, z, acc[6]);
-    acc[7] = xsimd::fma(cy, y, acc[7]);
-    acc[8] = xsimd::fma(cy, z, acc[8]);
-    acc[9] = xsimd::fma(c * z, z, acc[9]);
-    acc[10] += c;
-    acc[11] = xsimd::fma(c, c, acc[11]);
-  };
-  std::size_t i = 0;
-  for (; i + kWidth <= n; i += kWidth)
-    body(Batch::load_unaligned(q.w.data() + i), Batch::load_unaligned(q.x.data() + i),
-         Batch::load_unaligned(q.y.data() + i), Batch::load_unaligned(q.z.data() + i),
-         Batch::load_unaligned(f + i));
-  if (i < n) {
-    alignas(64) double t[5][kWidth] = {};
-    for (std::size_t j = 0; i + j < n; ++j) {
-      t[0][j] = q.w[i + j];
-      t[1][j] = q.x[i + j];
-      t[2][j] = q.y[i + j];
-      t[3][j] = q.z[i + j];
-      t[4][j] = f[i + j];
-    }
-    body(Batch::load_aligned(t[0]), Batch::load_aligned(t[1]), Batch::load_aligned(t[2]),
-         Batch::load_aligned(t[3]), Batch::load_aligned(t[4]));
-  }
-  for (std::size_t j = 0; j < n; ++j) count += f[j] > 0;
-  alignas(64) double lanes[kWidth];
-  for (int k = 0; k < 12; ++k) {
-    acc[k].store_aligned(lanes);
-    double sum = 0;
-    for (std::size_t j = 0; j < kWidth; ++j) sum += lanes[j];  // fixed order: deterministic
-    if (k < 10)
-      m.s[k] += sum;
-    else if (k == 10)
-      m.weight += sum;
-    else
-      m.squares += sum;
-  }
-  m.count += count;
-}
+/// Adds f[i] * monomials(q[i]) for i < q.size() (the kernel bmm::accumulate_second_moments).
+inline void accumulate_moments(QuaternionSpan<double> q, const double* f, Moments& m) { accumulate_second_moments(q, f, m); }
 
 inline QuadraticFormCoefficients<double> coefficients_of(const Bingham& b, double log_weight = 0) {
   auto c = QuadraticFormCoefficients<double>::from_parameter_matrix(b.parameter_matrix(), b.log_normalizer());

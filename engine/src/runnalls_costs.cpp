@@ -24,6 +24,14 @@ using detail::format_number;
 /// K_ab the concentrations fitted to the eigenvalues m_ab of the merged scatter. Written as two
 /// weighted differences rather than (w_a + w_b) phi - w_a H_a - w_b H_b so that a component of tiny
 /// weight contributes a tiny cost instead of the rounding error of a large difference.
+// Out of line, in a translation unit compiled for the baseline: the SIMD targets' reducers and
+// merge_cost / merge_components round it alike (no target's fused multiply-adds).
+Eigen::Matrix4d merged_scatter(double w_a, const Eigen::Matrix4d& S_a, double w_b, const Eigen::Matrix4d& S_b) {
+  const double total = w_a + w_b;
+  const Eigen::Matrix4d S = (w_a / total) * S_a + (w_b / total) * S_b;
+  return 0.5 * (S + S.transpose());
+}
+
 PairCost pair_cost_from_eigenvalues(double w_a, double H_a, double w_b, double H_b, Eigen::Vector4d m,
                                     const FitOptions& fit) {
   if (!(w_a + w_b > 0)) return {};  // two zero weights: nothing to lose (zero weights are removed first)

@@ -11,11 +11,7 @@ namespace bmm::reduction_impl {
 
 /// The merged scatter (w_a S_a + w_b S_b) / (w_a + w_b), symmetrized; the one expression both the
 /// cost and the merge use, so a merge realizes exactly the moments its cost was computed for.
-inline Eigen::Matrix4d merged_scatter(double w_a, const Eigen::Matrix4d& S_a, double w_b, const Eigen::Matrix4d& S_b) {
-  const double total = w_a + w_b;
-  const Eigen::Matrix4d S = (w_a / total) * S_a + (w_b / total) * S_b;
-  return 0.5 * (S + S.transpose());
-}
+Eigen::Matrix4d merged_scatter(double w_a, const Eigen::Matrix4d& S_a, double w_b, const Eigen::Matrix4d& S_b);
 
 /// The eigenvalues of one matrix, ascending (the kernel the reducer runs on batches of pairs: the
 /// same bits alone as among others). Every eigenvalue the reducer and merge_cost use comes from
