@@ -10,7 +10,8 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(BMM_NATIVE "Compile the SIMD kernels for the host CPU (-march=native)" ON)
+option(BMM_NATIVE "Compile the library for the host CPU (-march=native; not portable). The SIMD kernels are
+       compiled per target and chosen at run time either way (cmake/SimdTargets.cmake)" OFF)
 option(BMM_BUILD_TESTS "Build the doctest suite" ON)
 option(BMM_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(BMM_BUILD_TOOLS "Build the bmm command-line tool" ON)
@@ -66,7 +67,8 @@ function(bmm_add_layer name dir)
     PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
   # Debian's xsimd target drags in an `xtl` link item that no package provides: use its headers only.
   target_include_directories(${target} SYSTEM PRIVATE $<BUILD_INTERFACE:${PCG_INCLUDE_DIR}> $<BUILD_INTERFACE:${xsimd_INCLUDE_DIRS}>)
-  # The library is built with -march=native, its users usually are not. Eigen's alignment of fixed-size
+  # The library may be built with -march=native (BMM_NATIVE) and its SIMD files are built for several
+  # targets (cmake/SimdTargets.cmake); its users' flags are their own. Eigen's alignment of fixed-size
   # members (Bingham holds a Matrix4d) would then differ between the two sides and change class layouts;
   # capping it at 16 bytes (the x86-64 baseline) everywhere keeps the ABI independent of SIMD flags.
   target_compile_definitions(${target} PUBLIC EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)

@@ -1,4 +1,4 @@
-// Batch Bingham log-density kernel (kernels/src/bingham_kernel.cpp) against (1) the library's
+// Batch Bingham log-density kernel (kernels/src/bingham_kernel_simd.cpp) against (1) the library's
 // scalar double reference, which is the contract in bingham_kernel.hpp, and (2) formulas
 // evaluated here in long double: q^T A q from the matrix and sum_i k_i (v_i . q)^2 from the
 // concentrations and basis, which never forms A at all.

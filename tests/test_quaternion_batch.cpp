@@ -1,4 +1,4 @@
-// Batch quaternion kernels (kernels/src/quaternion_batch.cpp) against references computed here,
+// Batch quaternion kernels (kernels/src/quaternion_batch_simd.cpp) against references computed here,
 // independently, in long double through Eigen (Eigen's own Hamilton product and rotation matrix)
 // or through other formulas (chord lengths for the angle), for both float and double and for
 // sizes around the register widths (4/8/16 lanes), so every tail length is exercised.

@@ -1,4 +1,4 @@
-// Bingham sampling (models/src/sampling.cpp) and the PCG streams behind it (kernels/random.hpp).
+// Bingham sampling (models/src/sampling_simd.cpp) and the PCG streams behind it (kernels/random.hpp).
 //
 // The references are independent of the samplers: pcg-cpp's pcg32 streams and the documented
 // transforms (at K = 0 every exact candidate is accepted, so the output is rebuilt from them),

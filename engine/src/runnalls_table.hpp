@@ -3,7 +3,7 @@
 // top of reduction.hpp). Per slot the component's moments and curvature-bound fields; per pair a
 // key (a lower bound on the merge cost, or the cost itself), its level and the bound the merge rule
 // may use; per row its least partner, found through per-block minima. Member functions inline: the
-// driver (runnalls_reducer.cpp) calls them in its innermost loops.
+// driver (runnalls_reducer_simd.cpp) calls them in its innermost loops.
 #include "bmm/engine/reduction.hpp"
 #include "runnalls_costs.hpp"
 #include "runnalls_curvature.hpp"

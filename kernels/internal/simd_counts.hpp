@@ -1,5 +1,5 @@
 #pragma once
-// Private: the integer SIMD steps of the resampling kernels (engine/src/resampling.cpp), behind
+// Private: the integer SIMD steps of the resampling kernels (engine/src/resampling_simd.cpp), behind
 // inline functions so that the engine holds no intrinsics. Each has an AVX-512 body and a scalar
 // (or no-op) fallback that the caller completes; results are exact and equal on both paths.
 #include <algorithm>

@@ -1,6 +1,6 @@
 #pragma once
 // Private: W-lane PCG32 generators in xsimd registers and the branch-free SIMD transforms built
-// on them (uniforms, normals, uniform points on S^3). Used by models/src/sampling.cpp; xsimd and
+// on them (uniforms, normals, uniform points on S^3). Used by models/src/sampling_simd.cpp; xsimd and
 // the intrinsics stay in private headers and .cpp files.
 //
 // Generator. Lane j of Pcg32Batch(seed, first_stream) is exactly pcg-cpp's pcg32(seed,

@@ -13,7 +13,7 @@
 // density costs 10 multiply-adds with no 4 x 4 matrix in the loop.
 //
 // Numeric contract of bingham_log_density (T = float or double, explicitly vectorized; the SIMD
-// code is in bingham_kernel.cpp):
+// code is in bingham_kernel_simd.cpp):
 //
 //   |out - bingham_log_density_reference(A, log F)| <= 4 * eps_T * (sum_ij |A_ij| + |log F|)
 //

@@ -32,7 +32,7 @@
 // An empty mixture (no stored component) gives -inf, the log of the empty sum.
 //
 // Numeric contract of mixture_log_density (T = float or double, explicitly vectorized; SIMD code in
-// mixture_kernel.cpp), against mixture_log_density_reference (scalar double) on the same inputs:
+// mixture_kernel_simd.cpp), against mixture_log_density_reference (scalar double) on the same inputs:
 //
 //   |out - ref| <= eps_T * (4 sum_i p_i (sum_jk |A_i,jk| + |o_i|) + 2 |ref| + 3 N + 8),
 //
@@ -40,7 +40,7 @@
 // components, eps_T the machine epsilon of T (1.19e-7 float, 2.22e-16 double), |q| <= 1.
 // Why: each e_i carries the Bingham kernel's error (4 eps_T (sum |A_i| + |o_i|), bingham_kernel.hpp),
 // and log-sum-exp passes a perturbation delta_i of e_i on as sum_i p_i delta_i; the exponential
-// (~1 ulp, mixture_kernel.cpp), xsimd's log and the accumulation of s cost a relative error of s of
+// (~1 ulp, mixture_kernel_simd.cpp), xsimd's log and the accumulation of s cost a relative error of s of
 // at most ~3 N eps_T (one rounding per term, per add and per rescale), i.e. an absolute one of the
 // result; M + log s is rounded once more. So, as for one Bingham, the error is absolute and scales
 // with the size of the terms near q. Measured maxima of |err| / (eps_T * scale) over the 21,180 points of
@@ -82,7 +82,7 @@ inline constexpr std::size_t kMixtureParticleChunk = 2048;
 /// coefficient k of component i (order and halved cross terms as in QuadraticFormCoefficients:
 /// A_ww, A_xx, A_yy, A_zz, A_wx, A_wy, A_wz, A_xy, A_xz, A_yz), offset[i] = log2(e) (log alpha_i -
 /// log F_i). The kernel works with log2 of the terms so that its exponential is a plain 2^x (see
-/// mixture_kernel.cpp); MixtureCoefficients::add does the scaling. All 11 arrays have one length,
+/// mixture_kernel_simd.cpp); MixtureCoefficients::add does the scaling. All 11 arrays have one length,
 /// the number of components (checked by the kernel).
 template <class T>
 struct MixtureCoefficientsView {

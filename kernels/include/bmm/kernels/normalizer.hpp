@@ -4,7 +4,7 @@
 //   F(z) = Int_{S^3} exp(sum_{i=1..4} z_i x_i^2) dS,   F(0) = 2 pi^2 (area of S^3 included),
 //
 // with z = (k1, k2, k3, 0), for every k_i in [kMinConcentration, 0], repeated values and zeros
-// included, computed in log space (see normalizer.cpp for the method). Measured accuracy: F within
+// included, computed in log space (see normalizer_simd.cpp for the method). Measured accuracy: F within
 // 2.3e-14 relative and dlogF within 1e-12 relative on the 30-digit reference grid (0 .. -5000) and
 // against closed forms down to -1e12; Hessian entries within 2e-10 of the largest diagonal entry
 // (off-diagonal entries of a peaked Bingham are tiny differences and carry that absolute error).

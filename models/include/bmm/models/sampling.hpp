@@ -115,7 +115,7 @@ bool is_isotropic(const Bingham& b);
 inline constexpr double kIsotropicSamplerMaxKappa = -30;
 
 /// Exact i.i.d. samples of an isotropic Bingham (K = k (1, 1, 1), k < 0; any V), the common process
-/// noise of a moving object, by the dedicated sampler of sampling.cpp: x = m o r with the angle part
+/// noise of a moving object, by the dedicated sampler of sampling_simd.cpp: x = m o r with the angle part
 /// of r from a Gamma(3/2) / uniform-on-S^3 mixture envelope, acceptance ~0.99 at k <= -1000 (the
 /// general exact sampler's tends to 0.447). Its uniforms have 32 random bits (the general sampler's
 /// 52): exact up to that discretization. Same block and stream rules as `sample` (its own draws:
