@@ -2,6 +2,8 @@
 // (bingham_kernel_simd.cpp).
 #include "bmm/kernels/bingham_kernel.hpp"
 
+#include "bingham_kernel_instances.hpp"
+
 #include "simd_dispatch.hpp"
 
 BMM_SIMD_DECLARE(
@@ -25,14 +27,7 @@ bool bingham_log_density_rows(const QuadraticFormCoefficients<T>& coefficients, 
   BMM_SIMD_DISPATCH(bingham_log_density_rows<T>(coefficients, rows, out))
 }
 
-#define BMM_INSTANTIATE_BINGHAM_KERNEL(T)                                                                      \
-  template void bingham_log_density<T>(const QuadraticFormCoefficients<T>&, std::type_identity_t<QuaternionSpan<T>>, \
-                                       std::type_identity_t<std::span<T>>);                                    \
-  template bool bingham_log_density_rows<T>(const QuadraticFormCoefficients<T>&, const T*,                    \
-                                            std::type_identity_t<std::span<T>>);
-
 BMM_INSTANTIATE_BINGHAM_KERNEL(float)
 BMM_INSTANTIATE_BINGHAM_KERNEL(double)
-#undef BMM_INSTANTIATE_BINGHAM_KERNEL
 
 }  // namespace bmm

@@ -3,6 +3,8 @@
 
 #include "bmm/kernels/bingham_kernel.hpp"
 
+#include "bingham_kernel_instances.hpp"
+
 #include "simd_block.hpp"
 #include "simd_rows.hpp"
 
@@ -73,14 +75,7 @@ bool bingham_log_density_rows(const QuadraticFormCoefficients<T>& coefficients, 
   return xsimd::all(inside);
 }
 
-#define BMM_INSTANTIATE_BINGHAM_KERNEL(T)                                                                      \
-  template void bingham_log_density<T>(const QuadraticFormCoefficients<T>&, std::type_identity_t<QuaternionSpan<T>>, \
-                                       std::type_identity_t<std::span<T>>);                                    \
-  template bool bingham_log_density_rows<T>(const QuadraticFormCoefficients<T>&, const T*,                    \
-                                            std::type_identity_t<std::span<T>>);
-
 BMM_INSTANTIATE_BINGHAM_KERNEL(float)
 BMM_INSTANTIATE_BINGHAM_KERNEL(double)
-#undef BMM_INSTANTIATE_BINGHAM_KERNEL
 
 }  // namespace bmm::BMM_SIMD_NS

@@ -2,6 +2,8 @@
 // (quaternion_batch_simd.cpp).
 #include "bmm/kernels/quaternion_batch.hpp"
 
+#include "quaternion_batch_instances.hpp"
+
 #include "simd_dispatch.hpp"
 
 #define BMM_QUATERNION_BATCH_DECLARATIONS                                                                    \
@@ -90,27 +92,7 @@ void to_rows(QuaternionInput<T> q, T* rows) {
   BMM_SIMD_DISPATCH(to_rows<T>(q, rows))
 }
 
-#define BMM_INSTANTIATE_QUATERNION_BATCH(T)                                                       \
-  template void multiply<T>(QuaternionInput<T>, QuaternionInput<T>, MutableQuaternionSpan<T>);    \
-  template void multiply<T>(const QuaternionT<T>&, QuaternionInput<T>, MutableQuaternionSpan<T>); \
-  template void multiply<T>(QuaternionInput<T>, const QuaternionT<T>&, MutableQuaternionSpan<T>); \
-  template void conjugate<T>(QuaternionInput<T>, MutableQuaternionSpan<T>);                       \
-  template void normalize<T>(QuaternionInput<T>, MutableQuaternionSpan<T>);                       \
-  template void compose_normalized<T>(QuaternionInput<T>, const QuaternionT<T>&, QuaternionInput<T>,        \
-                                      MutableQuaternionSpan<T>);                                            \
-  template void rotate<T>(QuaternionInput<T>, ComponentInput<T>, ComponentInput<T>,               \
-                          ComponentInput<T>, std::span<T>, ComponentOutput<T>,                    \
-                          ComponentOutput<T>);                                                    \
-  template void rotate<T>(QuaternionInput<T>, const Eigen::Matrix<T, 3, 1>&, ComponentOutput<T>,  \
-                          ComponentOutput<T>, ComponentOutput<T>);                                \
-  template bool from_rows<T>(const T*, MutableQuaternionSpan<T>);                                 \
-  template void to_rows<T>(QuaternionInput<T>, T*);                                               \
-  template void angular_distance_deg<T>(QuaternionInput<T>, QuaternionInput<T>, std::span<T>);    \
-  template void angular_distance_deg<T>(const QuaternionT<T>&, QuaternionInput<T>,                \
-                                        std::type_identity_t<std::span<T>>);
-
 BMM_INSTANTIATE_QUATERNION_BATCH(float)
 BMM_INSTANTIATE_QUATERNION_BATCH(double)
-#undef BMM_INSTANTIATE_QUATERNION_BATCH
 
 }  // namespace bmm
