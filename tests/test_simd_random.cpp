@@ -1,8 +1,9 @@
 // The SIMD random streams of kernels/internal/simd_random.hpp (a private header, through bmm_test_internal).
 //
-// This program is compiled without -march=native, so it checks the header at the baseline
-// architecture (SSE2: 2 lanes per register, xsimd's portable 64-bit multiply and per-lane shifts).
-// The library's own instantiation (e.g. AVX-512 with -march=native) is checked end to end in
+// This program is compiled at the baseline architecture (x86-64: SSE2, 2 lanes per register; aarch64:
+// NEON) and, as test_simd_random_sse4, _avx2 and _avx512, once more with each x86 target's flags
+// where the building CPU runs them (tests/CMakeLists.txt): every target's multiply, shifts and
+// compress. The library's own per-target instantiations are checked end to end in
 // tests/test_sampling.cpp: at K = 0 the exact sampler's output is rebuilt from pcg-cpp streams.
 //
 // References: pcg-cpp's pcg32 (bit-for-bit), the scalar double form of every transform on the

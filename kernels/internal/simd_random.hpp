@@ -42,8 +42,8 @@ inline constexpr std::uint64_t kPcg32Multiplier = 6364136223846793005ULL;
 
 namespace detail {
 
-/// x >> n lane by lane (n < 64 in every lane): one vpsrlvq on AVX2 / AVX-512; xsimd 8.1 only has
-/// a scalar per-lane loop for batch-by-batch shifts, kept as the portable fallback.
+/// x >> n lane by lane (n < 64 in every lane): one vpsrlvq on AVX2 / AVX-512, two psrlq on SSE2;
+/// xsimd 8.1 only has a scalar per-lane loop for batch-by-batch shifts, kept as the fallback (NEON).
 template <class A>
 inline xsimd::batch<std::uint64_t, A> shift_right(const xsimd::batch<std::uint64_t, A>& x,
                                                   const xsimd::batch<std::uint64_t, A>& n) {
@@ -54,7 +54,43 @@ inline xsimd::batch<std::uint64_t, A> shift_right(const xsimd::batch<std::uint64
   if constexpr (std::is_base_of_v<xsimd::avx2, A> && !std::is_base_of_v<xsimd::avx512f, A>)
     return _mm256_srlv_epi64(x, n);
 #endif
+#if defined(__SSE2__)
+  // Two lanes: each shifted by its own count (psrlq takes one count for the register), then lane 0
+  // of the first and lane 1 of the second.
+  if constexpr (std::is_base_of_v<xsimd::sse2, A> && !std::is_base_of_v<xsimd::avx, A>) {
+    const __m128d by_first = _mm_castsi128_pd(_mm_srl_epi64(x, n));
+    const __m128d by_second = _mm_castsi128_pd(_mm_srl_epi64(x, _mm_unpackhi_epi64(n, n)));
+    return _mm_castpd_si128(_mm_move_sd(by_second, by_first));
+  }
+#endif
   return x >> n;
+}
+
+/// x * m modulo 2^64 lane by lane, m the same in every lane. AVX-512 (x86-64-v4 has AVX512DQ): one
+/// vpmullq. AVX2 and SSE2: the schoolbook product of 32-bit halves, lo(x) lo(m) + ((hi(x) lo(m) +
+/// lo(x) hi(m)) << 32) modulo 2^64, three vpmuludq / pmuludq (xsimd 8.1 multiplies 64-bit lanes one
+/// at a time there). Exact: the same bits as the scalar product.
+template <class A>
+inline xsimd::batch<std::uint64_t, A> multiply_low64(const xsimd::batch<std::uint64_t, A>& x, std::uint64_t m) {
+#if defined(__AVX2__)
+  if constexpr (std::is_base_of_v<xsimd::avx2, A> && !std::is_base_of_v<xsimd::avx512f, A>) {
+    const __m256i m_lo = _mm256_set1_epi64x(static_cast<long long>(m & 0xffffffffULL));
+    const __m256i m_hi = _mm256_set1_epi64x(static_cast<long long>(m >> 32));
+    const __m256i low = _mm256_mul_epu32(x, m_lo);
+    const __m256i cross = _mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64(x, 32), m_lo), _mm256_mul_epu32(x, m_hi));
+    return _mm256_add_epi64(low, _mm256_slli_epi64(cross, 32));
+  }
+#endif
+#if defined(__SSE2__)
+  if constexpr (std::is_base_of_v<xsimd::sse2, A> && !std::is_base_of_v<xsimd::avx, A>) {
+    const __m128i m_lo = _mm_set1_epi64x(static_cast<long long>(m & 0xffffffffULL));
+    const __m128i m_hi = _mm_set1_epi64x(static_cast<long long>(m >> 32));
+    const __m128i low = _mm_mul_epu32(x, m_lo);
+    const __m128i cross = _mm_add_epi64(_mm_mul_epu32(_mm_srli_epi64(x, 32), m_lo), _mm_mul_epu32(x, m_hi));
+    return _mm_add_epi64(low, _mm_slli_epi64(cross, 32));
+  }
+#endif
+  return x * xsimd::batch<std::uint64_t, A>(m);
 }
 
 /// rotr32(x, r) in each 64-bit lane; x < 2^32 and r < 32 in every lane, result < 2^32.
@@ -96,7 +132,7 @@ class Pcg32Batch {
   /// The next 32-bit output of every lane, in the low half of each 64-bit lane (high half 0).
   U64 next32() {
     const U64 old = state_;
-    state_ = old * U64(kPcg32Multiplier) + increment_;
+    state_ = detail::multiply_low64(old, kPcg32Multiplier) + increment_;
     const U64 xorshifted = (((old >> 18) ^ old) >> 27) & U64(0xffffffffULL);
     return detail::rotate_right32(xorshifted, old >> 59);
   }
@@ -247,26 +283,84 @@ inline std::uint32_t lane_bits(const xsimd::batch_bool<double, A>& b) {
   return bits;
 }
 
-/// Whether compress_store<A> is one in-register compress (AVX-512F builds, A an AVX-512 arch); on
-/// other targets it goes lane by lane.
+/// Whether compress_store<A> is an in-register compress and one full-width store (AVX-512, AVX2 and
+/// SSE2 builds, A that arch); otherwise (NEON) it goes lane by lane through a buffer.
 template <class A>
 inline constexpr bool has_compress_store =
 #if defined(__AVX512F__)
-    std::is_base_of_v<xsimd::avx512f, A>;
-#else
-    false;
+    std::is_base_of_v<xsimd::avx512f, A> ||
 #endif
+#if defined(__AVX2__)
+    std::is_base_of_v<xsimd::avx2, A> ||
+#endif
+#if defined(__SSE2__)
+    (std::is_base_of_v<xsimd::sse2, A> && !std::is_base_of_v<xsimd::avx, A>) ||
+#endif
+    false;
+
+namespace detail {
+
+/// For the AVX2 compress of four doubles: per lane mask, the 32-bit indices (vpermd) that move the
+/// set lanes, in order, to the front; per count of set lanes, the AND mask that zeroes the rest.
+struct Compress4Table {
+  alignas(32) std::int32_t index[16][8];
+  alignas(32) std::int64_t keep[5][4];
+};
+
+constexpr Compress4Table make_compress4_table() {
+  Compress4Table t{};
+  for (int mask = 0; mask < 16; ++mask) {
+    int k = 0;
+    for (int j = 0; j < 4; ++j)
+      if ((mask >> j) & 1) {
+        t.index[mask][2 * k] = 2 * j;
+        t.index[mask][2 * k + 1] = 2 * j + 1;
+        ++k;
+      }
+    for (; k < 4; ++k) t.index[mask][2 * k] = t.index[mask][2 * k + 1] = 0;
+  }
+  for (int n = 0; n <= 4; ++n)
+    for (int j = 0; j < 4; ++j) t.keep[n][j] = j < n ? -1 : 0;
+  return t;
+}
+
+inline constexpr Compress4Table kCompress4 = make_compress4_table();
+
+}  // namespace detail
 
 /// Writes the lanes of `x` whose bit is set in `lanes` (bit j = lane j; bits >= W ignored) to
 /// dst[0], dst[1], ... in lane order, and 0 to the rest of dst[0..W): all W doubles at dst must be
-/// writable. The values are copied bit for bit. AVX-512: one vcompresspd (zero-masked) and one
-/// unaligned full-width store.
+/// writable. The values are copied bit for bit. AVX-512: one vcompresspd (zero-masked); AVX2: one
+/// vpermd from a 16-entry table and an AND; SSE2: a lane move; each then one unaligned full-width
+/// store. Elsewhere lane by lane.
 template <class A>
 inline void compress_store(const xsimd::batch<double, A>& x, std::uint32_t lanes, double* dst) {
   constexpr std::size_t W = xsimd::batch<double, A>::size;
 #if defined(__AVX512F__)
   if constexpr (std::is_base_of_v<xsimd::avx512f, A>) {
     _mm512_storeu_pd(dst, _mm512_maskz_compress_pd(static_cast<__mmask8>(lanes), x));
+    return;
+  }
+#endif
+#if defined(__AVX2__)
+  if constexpr (std::is_base_of_v<xsimd::avx2, A> && !std::is_base_of_v<xsimd::avx512f, A>) {
+    const std::uint32_t m = lanes & 15u;
+    const __m256i index = _mm256_load_si256(reinterpret_cast<const __m256i*>(detail::kCompress4.index[m]));
+    const __m256i keep =
+        _mm256_load_si256(reinterpret_cast<const __m256i*>(detail::kCompress4.keep[std::popcount(m)]));
+    const __m256i moved = _mm256_permutevar8x32_epi32(_mm256_castpd_si256(x), index);
+    _mm256_storeu_pd(dst, _mm256_castsi256_pd(_mm256_and_si256(moved, keep)));
+    return;
+  }
+#endif
+#if defined(__SSE2__)
+  if constexpr (std::is_base_of_v<xsimd::sse2, A> && !std::is_base_of_v<xsimd::avx, A>) {
+    const __m128d zero = _mm_setzero_pd();
+    __m128d packed = x;                                          // 3: both lanes
+    if ((lanes & 3u) == 1u) packed = _mm_move_sd(zero, x);       // (x0, 0)
+    if ((lanes & 3u) == 2u) packed = _mm_unpackhi_pd(x, zero);   // (x1, 0)
+    if ((lanes & 3u) == 0u) packed = zero;
+    _mm_storeu_pd(dst, packed);
     return;
   }
 #endif
