@@ -1,0 +1,25 @@
+# CTest script: raw SIMD intrinsics (x86 <immintrin.h> and its kin, ARM <arm_neon.h>) appear only in
+# kernels/ (its sources and private headers), where the run-time dispatch lives; every other layer's
+# code reaches SIMD through the kernels' functions or xsimd's portable batches.
+# Usage: cmake -DSOURCE=<project source dir> -P this
+cmake_minimum_required(VERSION 3.25)
+set(pattern "(#include[ \t]*<(x86intrin|immintrin|[a-z]mmintrin|arm_neon)\\.h>|_mm(256|512)?_[a-z0-9_]+[ \t]*\\(|__m(128|256|512)[di]?[^a-z0-9_])")
+set(outside)
+foreach(dir models io engine tools bench tests)
+  file(GLOB_RECURSE sources ${SOURCE}/${dir}/*.cpp ${SOURCE}/${dir}/*.hpp ${SOURCE}/${dir}/*.h)
+  list(APPEND outside ${sources})
+endforeach()
+set(checked 0)
+foreach(file ${outside})
+  file(STRINGS ${file} hits REGEX "${pattern}")
+  math(EXPR checked "${checked} + 1")
+  if(hits)
+    list(GET hits 0 first)
+    file(RELATIVE_PATH name ${SOURCE} ${file})
+    message(FATAL_ERROR "${name}: a raw SIMD intrinsic outside kernels/: ${first}")
+  endif()
+endforeach()
+if(checked LESS 50)
+  message(FATAL_ERROR "only ${checked} files found under ${SOURCE}: wrong SOURCE?")
+endif()
+message(STATUS "${checked} files outside kernels/ use no raw SIMD intrinsic")
