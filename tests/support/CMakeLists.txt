@@ -9,4 +9,9 @@ target_link_libraries(bmm_test_support PUBLIC bmm::bmm bmm::experiments bmm_inte
 target_compile_definitions(bmm_test_support PUBLIC
   BMM_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
   BMM_CLI_PATH="$<$<TARGET_EXISTS:bmm_cli>:$<TARGET_FILE:bmm_cli>>")
+# Cross-built (the aarch64 toolchain): the CLI tests run bmm through the same emulator as CTest.
+if(CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR)
+  list(GET CMAKE_CROSSCOMPILING_EMULATOR 0 emulator)
+  target_compile_definitions(bmm_test_support PUBLIC BMM_CLI_EMULATOR="${emulator}")
+endif()
 bmm_target_warnings(bmm_test_support)

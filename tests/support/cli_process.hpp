@@ -88,7 +88,15 @@ inline Run run_bmm(const TempDir& dir, const std::vector<std::string>& args, std
   if (capture_out) stdout_path = dir.file("stdout-" + std::to_string(counter));
   const std::string err_path = dir.file("stderr-" + std::to_string(counter));
 
+  // A cross-built bmm runs under the build's emulator (qemu-user for aarch64 on x86-64), the way CTest
+  // runs the test programs themselves.
+#ifdef BMM_CLI_EMULATOR
+  const char* program = BMM_CLI_EMULATOR;
+  std::vector<std::string> argv_storage = {BMM_CLI_EMULATOR, BMM_CLI_PATH};
+#else
+  const char* program = BMM_CLI_PATH;
   std::vector<std::string> argv_storage = {BMM_CLI_PATH};
+#endif
   argv_storage.insert(argv_storage.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (auto& a : argv_storage) argv.push_back(a.data());
@@ -119,9 +127,9 @@ inline Run run_bmm(const TempDir& dir, const std::vector<std::string>& args, std
 
   pid_t pid = 0;
   const auto start = std::chrono::steady_clock::now();
-  const int spawned = posix_spawn(&pid, BMM_CLI_PATH, &actions, nullptr, argv.data(), envp.data());
+  const int spawned = posix_spawn(&pid, program, &actions, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&actions);
-  REQUIRE_MESSAGE(spawned == 0, "posix_spawn " << BMM_CLI_PATH << " failed: " << spawned);
+  REQUIRE_MESSAGE(spawned == 0, "posix_spawn " << program << " failed: " << spawned);
 
   Run r;
   int wstatus = 0;
