@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite on a fresh Debian machine: dependencies, release build + tests (once per SIMD
-# target the CPU supports), the API reference, a clang 14 build of every target (no tests), the
+# target the CPU supports), the API reference, a clang 14 build of every target (no tests), an
+# aarch64 cross-build with its core tests under qemu-user (tools/cross-aarch64.sh), the
 # installed package built into a separate consumer project, the ASan+UBSan build + tests, the
 # ThreadSanitizer build of the TBB-parallel tests (on a TSan-built oneTBB), and a short run of every
 # fuzzer. The release (g++) and clang builds treat compiler warnings as errors, the API reference
@@ -25,14 +26,18 @@ ctest --preset release
 stage_done "release build and tests"
 
 # The suite once more per SIMD target the CPU supports besides the widest (the default run above),
-# forced by BMM_SIMD, as Highway runs its tests per target.
+# forced by BMM_SIMD, as Highway runs its tests per target: in quick mode (BMM_TEST_QUICK: fewer seeds
+# of the long statistical cases), without two long cases: the reference-tracking comparison
+# (statistical; most of its time is the test's own 300k-particle reference filter) and the FIFO
+# case's 10 s wait (no kernel in it).
+per_target_exclude='^test_tracking_reference:|^test_cli_inputs:a FIFO'
 targets=$(./build/release/tools/bmm --version | sed -n 's/^simd: \([a-z0-9]*\) (supported here: \([a-z0-9 ]*\);.*/\2/p')
 widest=$(./build/release/tools/bmm --version | sed -n 's/^simd: \([a-z0-9]*\) .*/\1/p')
 [ -n "$targets" ] && [ -n "$widest" ] || { echo "run-tests: cannot read the SIMD targets from bmm --version" >&2; exit 1; }
 for t in $targets; do
   [ "$t" = "$widest" ] && continue
   echo "== release tests with BMM_SIMD=$t"
-  BMM_SIMD=$t ctest --preset release
+  BMM_SIMD=$t BMM_TEST_QUICK=1 ctest --preset release -E "$per_target_exclude"
 done
 stage_done "release tests per SIMD target ($targets)"
 
@@ -41,9 +46,13 @@ cmake --build --preset release --target docs
 stage_done "API reference"
 
 echo "== clang 14 build of every target (library, tools, tests, bench, fuzz targets), warnings as errors"
-cmake --preset clang-release
-cmake --build --preset clang-release -j "$jobs"
+cmake --preset clang-warnings  # the clang-release preset's targets at -O0: only the warnings are wanted
+cmake --build --preset clang-warnings -j "$jobs"
 stage_done "clang build"
+
+echo "== aarch64: cross-build (g++-aarch64-linux-gnu, arm64 multiarch packages), core tests under qemu-user"
+bash tools/cross-aarch64.sh
+stage_done "aarch64 cross-build and tests under qemu"
 
 echo "== install, then build a consumer against the installed package"
 prefix="$PWD/build/install"
