@@ -10,8 +10,8 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(BMM_NATIVE "Compile the library for the host CPU (-march=native; not portable). The SIMD kernels are
-       compiled per target and chosen at run time either way (cmake/SimdTargets.cmake)" OFF)
+# BMM_NATIVE: the SIMD kernels are compiled per target and chosen at run time either way (cmake/SimdTargets.cmake).
+option(BMM_NATIVE "Compile the rest of the library for the host CPU too (-march=native; not portable)" OFF)
 option(BMM_BUILD_TESTS "Build the doctest suite" ON)
 option(BMM_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(BMM_BUILD_TOOLS "Build the bmm command-line tool" ON)

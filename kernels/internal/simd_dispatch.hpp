@@ -5,9 +5,10 @@
 // BMM_SIMD_TARGETS (CMake, cmake/SimdTargets.cmake) with that target's -march and with BMM_SIMD_NS
 // set to its namespace (bmm::simd_sse2, ...): it defines its entry points in
 //   namespace bmm::BMM_SIMD_NS { ... }
-// Each target's objects are partially linked into one object in which only the entry points stay
-// global, so no inline function of Eigen, xsimd or the standard library compiled for one target
-// can be chosen by the linker for another target's code.
+// Each target's objects are partially linked into one object in which only the symbols naming the
+// target's namespace stay global (its entry points, and member templates specialized for its Tag),
+// so no inline function of Eigen, xsimd or the standard library compiled for one target can be
+// chosen by the linker for another target's code.
 // The public function, in a translation unit compiled for the baseline, declares the entry points
 // of every compiled target with BMM_SIMD_DECLARE and forwards with BMM_SIMD_DISPATCH:
 //   BMM_SIMD_DECLARE(double kernel(std::span<const double> x);)
