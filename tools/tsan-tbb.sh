@@ -17,12 +17,15 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=$PWD/build/tsan-tbb
-if [ -e "$out/lib/libtbb.so.12" ] && [ "$(cat "$out/lib/VERSION" 2>/dev/null)" = "$(dpkg-query -W -f='${Version}' libtbb-dev) g++" ]; then
+# The host's package by name and architecture: with arm64 multiarch (tools/cross-aarch64.sh) the bare
+# name matches libtbb-dev:arm64 too.
+tbb_dev="libtbb-dev:$(dpkg --print-architecture)"
+if [ -e "$out/lib/libtbb.so.12" ] && [ "$(cat "$out/lib/VERSION" 2>/dev/null)" = "$(dpkg-query -W -f='${Version}' "$tbb_dev") g++" ]; then
   echo "tsan-tbb: $out/lib/libtbb.so.12 present"
   exit 0
 fi
-version=$(dpkg-query -W -f='${Version}' libtbb-dev)
-src_pkg=$(dpkg-query -W -f='${source:Package}' libtbb-dev)
+version=$(dpkg-query -W -f='${Version}' "$tbb_dev")
+src_pkg=$(dpkg-query -W -f='${source:Package}' "$tbb_dev")
 echo "tsan-tbb: building $src_pkg $version with -fsanitize=thread"
 work=$out/work
 rm -rf "$work"
